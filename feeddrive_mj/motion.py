@@ -67,7 +67,9 @@ class MotionProgram:
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
-            raise ValueError(f"motion.profile: {self.profile!r} is not one of {', '.join(PROFILES)}")
+            raise ValueError(
+                f"motion.profile: {self.profile!r} is not one of {', '.join(PROFILES)}"
+            )
         if not (math.isfinite(self.duration) and self.duration > 0):
             raise ValueError(f"motion.duration: must be a finite number > 0, got {self.duration}")
         if not 0.0 < self.peak_fraction < 1.0:

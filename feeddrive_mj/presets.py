@@ -91,7 +91,8 @@ PRESETS: dict[str, Preset] = {
         Preset(
             "constant-acceleration-v0.01",
             "Figs. 5-6 (constant acceleration)",
-            "Constant acceleration to v_max = 0.01 at T/2, constant deceleration to rest at T = 80.",
+            "Constant acceleration to v_max = 0.01 at T/2, then constant deceleration to rest "
+            "at T = 80.",
             'profile = "constant-acceleration"\ns_start = 0.4\ns_end = 0.8\n'
             "duration = 80.0       # same travel and time to v_max as the cycloid\n",
             120.0,
@@ -121,7 +122,8 @@ PRESETS: dict[str, Preset] = {
         Preset(
             "asymmetric-r0.75",
             "Figs. 10-14 (type 3: late peak)",
-            "Asymmetric cycloidal, peak speed at r T = 0.75 T (high deceleration at the end), T = 80.",
+            "Asymmetric cycloidal, peak speed at r T = 0.75 T (high deceleration at the end), "
+            "T = 80.",
             'profile = "asymmetric-cycloidal"\ns_start = 0.4\ns_end = 0.8\nduration = 80.0\n'
             "peak_fraction = 0.75  # r: not in the paper (conventions.md)\n",
             120.0,

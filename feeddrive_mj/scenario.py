@@ -54,7 +54,11 @@ MACHINE_FIELDS: dict[str, tuple[str, str, str]] = {
     "m": ("mass of the base (supporting structure)", "mass", "pos"),
     "M": ("mass of the table", "mass", "pos"),
     "L": ("length of the base", "length", "pos"),
-    "a": ("distance from the table's left end A to its mass centre P, along the table", "length", "pos"),
+    "a": (
+        "distance from the table's left end A to its mass centre P, along the table",
+        "length",
+        "pos",
+    ),
     "b": ("distance from P to the table's right end, along the table", "length", "pos"),
     "c": ("distance from A to the cutting point, along the table", "length", "real"),
     "H": ("height of P above the guideway line", "length", "real"),
@@ -416,7 +420,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "scenario") -> Scenario
     missing = [k for k in MACHINE_FIELDS if k not in mt]
     if missing:
         raise ScenarioError(f"machine.{missing[0]}: missing key ({MACHINE_FIELDS[missing[0]][0]})")
-    machine = Machine(**{k: _number("machine", k, mt[k], MACHINE_FIELDS[k][2]) for k in MACHINE_FIELDS})
+    machine = Machine(
+        **{k: _number("machine", k, mt[k], MACHINE_FIELDS[k][2]) for k in MACHINE_FIELDS}
+    )
     if machine.l >= machine.L:
         raise ScenarioError(
             f"machine.a: the table length l = a + b = {machine.l:g} must be less than "
@@ -430,7 +436,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "scenario") -> Scenario
             raise ScenarioError(f"motion.{k}: missing key")
     profile = mo["profile"]
     if profile not in PROFILES:
-        raise ScenarioError(f"motion.profile: must be one of {', '.join(PROFILES)}, got {profile!r}")
+        raise ScenarioError(
+            f"motion.profile: must be one of {', '.join(PROFILES)}, got {profile!r}"
+        )
     s_start = _number("motion", "s_start", mo["s_start"], "real")
     s_end = _number("motion", "s_end", mo["s_end"], "real")
     if s_start == s_end:
@@ -442,7 +450,9 @@ def scenario_from_dict(data: dict[str, Any], name: str = "scenario") -> Scenario
     peak_fraction = None
     if profile == "asymmetric-cycloidal":
         if "peak_fraction" not in mo:
-            raise ScenarioError("motion.peak_fraction: required for asymmetric-cycloidal, in (0, 1)")
+            raise ScenarioError(
+                "motion.peak_fraction: required for asymmetric-cycloidal, in (0, 1)"
+            )
         peak_fraction = _number("motion", "peak_fraction", mo["peak_fraction"], "pos")
         if not peak_fraction < 1.0:
             raise ScenarioError(f"motion.peak_fraction: must lie in (0, 1), got {peak_fraction!r}")
@@ -471,7 +481,8 @@ def scenario_from_dict(data: dict[str, Any], name: str = "scenario") -> Scenario
     simulation = Simulation(**sim_values)
     if simulation.t_end <= motion.T:
         raise ScenarioError(
-            f"simulation.t_end: must exceed the travel time T = {motion.T:g}, got {simulation.t_end:g}"
+            f"simulation.t_end: must exceed the travel time T = {motion.T:g}, "
+            f"got {simulation.t_end:g}"
         )
     if simulation.rtol is not None and not 1e-14 <= simulation.rtol <= 1e-3:
         raise ScenarioError(f"simulation.rtol: must lie in [1e-14, 1e-3], got {simulation.rtol:g}")

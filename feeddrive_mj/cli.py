@@ -1,0 +1,151 @@
+"""Command line: ``feeddrive {run, presets, reproduce, video}``. Parses and dispatches only.
+
+Errors are printed as one line (``feeddrive: error: ...``) with no traceback and exit status 2
+(bad input) or 1 (a run that failed, e.g. diverged); ``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("scenario", nargs="?", metavar="SCENARIO.toml", help="scenario file (TOML)")
+    g.add_argument("--preset", metavar="NAME", help="a built-in paper scenario (see `presets`)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser."""
+    parser = argparse.ArgumentParser(
+        prog="feeddrive",
+        description="Cheng & Shiu's feed-drive model: reference ODE and MuJoCo, side by side.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run one scenario on the engines and write CSV, JSON, PNG")
+    _add_scenario_args(p)
+    p.add_argument("--engine", choices=("reference", "mujoco", "both"), default="both")
+    p.add_argument("--reference-variant", choices=("as-printed", "corrected"), default="corrected")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument("--no-plot", action="store_true", help="skip response.png")
+
+    p = sub.add_parser("presets", help="list the built-in paper scenarios, or print one")
+    p.add_argument("--show", metavar="NAME", help="print this preset as a scenario file")
+
+    p = sub.add_parser("reproduce", help="the main job: every paper preset, figures and report")
+    p.add_argument("--out", type=Path, default=Path("out/reproduce"), metavar="DIR")
+    p.add_argument("--video", action="store_true", help="also write a video for each preset")
+    p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes")
+    p.add_argument(
+        "--no-sensitivity",
+        action="store_true",
+        help="skip the M / mu sensitivity runs of the claims (faster)",
+    )
+
+    p = sub.add_parser("video", help="render the MuJoCo run offscreen to MP4 or GIF")
+    _add_scenario_args(p)
+    p.add_argument("--out", required=True, type=Path, metavar="FILE", help="FILE.mp4 or FILE.gif")
+    p.add_argument("--magnify", type=float, default=None, metavar="X", help="deflection factor")
+    p.add_argument("--fps", type=int, default=30, metavar="N")
+    p.add_argument("--size", default="1280x720", metavar="WxH")
+    p.add_argument("--speed", type=float, default=None, metavar="R", help="sim time per second")
+    p.add_argument("--camera", default=None, metavar="NAME")
+    return parser
+
+
+def _scenario(args):
+    from feeddrive_mj.runner import resolve_scenario
+
+    return resolve_scenario(args.preset if args.preset else Path(args.scenario))
+
+
+def cmd_run(args) -> int:
+    from feeddrive_mj.runner import run
+
+    result = run(_scenario(args), engine=args.engine, reference_variant=args.reference_variant)
+    written = result.write(args.out, plot=not args.no_plot)
+    for name, dt in result.timings.items():
+        print(f"{result.scenario.name}: {name} {dt:.2f} s")
+    print(f"wrote {', '.join(sorted(written))} to {args.out}")
+    return 0
+
+
+def cmd_presets(args) -> int:
+    from feeddrive_mj.presets import PRESETS, preset
+
+    if args.show:
+        preset(args.show)  # validates the name with a one-line error
+        sys.stdout.write(PRESETS[args.show].toml())
+        return 0
+    width = max(len(n) for n in PRESETS)
+    for name, p in PRESETS.items():
+        print(f"{name:<{width}}  {p.figures}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from feeddrive_mj.reproduce import reproduce
+
+    report = reproduce(
+        args.out, video=args.video, jobs=args.jobs, sensitivity=not args.no_sensitivity
+    )
+    print(f"report: {report}")
+    return 0
+
+
+def cmd_video(args) -> int:
+    from feeddrive_mj.render import parse_size, render_video
+
+    facts = render_video(
+        _scenario(args),
+        args.out,
+        magnify=args.magnify,
+        fps=args.fps,
+        size=parse_size(args.size),
+        speed=args.speed,
+        camera=args.camera,
+    )
+    print(
+        f"wrote {facts['path']} ({facts['frames']} frames, "
+        f"magnification {facts['magnification']:.3g})"
+    )
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "presets": cmd_presets, "reproduce": cmd_reproduce, "video": cmd_video}
+
+
+def _bad_input_types() -> tuple[type[BaseException], ...]:
+    from feeddrive_mj.scenario import ScenarioError
+
+    return (ScenarioError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``feeddrive`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print("feeddrive: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # one line, no traceback (unless --debug)
+        if args.debug:
+            raise
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"feeddrive: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT if isinstance(exc, _bad_input_types()) else EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

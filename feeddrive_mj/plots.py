@@ -1,0 +1,101 @@
+"""Plots of time responses: the engines overlaid (``response.png``).
+
+Uses matplotlib's Agg backend (no display needed). Every axis carries a symbol and a unit.
+The paper's figures are drawn by :mod:`feeddrive_mj.paper_figures`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+if TYPE_CHECKING:
+    from feeddrive_mj.results import Response, RunResult
+    from feeddrive_mj.scenario import Scenario
+
+#: Engine -> (label, line style). MuJoCo is a thin solid line over the reference's thicker one,
+#: so agreement shows as one line and disagreement as two.
+ENGINE_STYLE = {
+    "reference:corrected": ("reference (corrected)", dict(color="0.25", lw=2.6, alpha=0.55)),
+    "reference:as-printed": ("reference (as printed)", dict(color="tab:orange", lw=1.4, ls="--")),
+    "mujoco": ("MuJoCo", dict(color="tab:blue", lw=0.9)),
+}
+
+DEFAULT_SIGNALS = ("h1", "theta_M", "h3", "theta_B", "h5", "f_P")
+
+
+def plot_responses(
+    responses: Mapping[str, Response],
+    names: tuple[str, ...] = DEFAULT_SIGNALS,
+    scenario: Scenario | None = None,
+):
+    """Overlay the responses of several engines, one axis per signal; returns the figure."""
+    order = [e for e in ENGINE_STYLE if e in responses] + [
+        e for e in responses if e not in ENGINE_STYLE
+    ]
+    ncols = 2 if len(names) > 1 else 1
+    nrows = (len(names) + ncols - 1) // ncols
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(11, 2.6 * nrows + 0.8), sharex=True, squeeze=False
+    )
+    first = responses[order[0]]
+    for ax, name in zip(axes.flat, names, strict=False):
+        for eng in order:
+            resp = responses[eng]
+            label, style = ENGINE_STYLE.get(eng, (eng, {}))
+            ax.plot(resp.time, resp.signals[name], label=label, **style)
+        ax.set_ylabel(first.label(name))
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
+        if scenario is not None:
+            ax.axvline(scenario.motion.T, color="0.5", lw=0.8, ls=":")
+    for ax in axes.flat[len(names) :]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel(first.label("t"))
+    axes.flat[0].legend(loc="best", fontsize=8)
+    if scenario is not None:
+        fig.suptitle(
+            f"{scenario.name}: {scenario.motion.profile}, s {scenario.motion.s_start:g} -> "
+            f"{scenario.motion.s_end:g} in T = {scenario.motion.T:g} (dotted line: stop)",
+            fontsize=10,
+        )
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, path: str | Path, metadata: dict[str, str] | None = None) -> Path:
+    """Save atomically (temporary name, then rename) and close the figure."""
+    from feeddrive_mj.provenance import AtomicPath
+
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower()
+    meta = dict(metadata or {})
+    if fmt == "svg":
+        meta = {"Description": meta.get("Description", "")} if meta else None
+    with AtomicPath(path) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
+    plt.close(fig)
+    return path
+
+
+def provenance_metadata(scenario: Scenario | None = None) -> dict[str, str]:
+    """PNG text chunks recording what produced a figure."""
+    import json
+
+    from feeddrive_mj.provenance import provenance
+
+    prov = provenance(scenario)
+    return {"Software": "feeddrive-mj", "Description": json.dumps(prov, sort_keys=True)}
+
+
+def save_response_figure(result: RunResult, path: str | Path) -> Path:
+    """``response.png``: the engines overlaid, labelled with symbols and units."""
+    fig = result.plot()
+    return save_figure(fig, path, provenance_metadata(result.scenario))

@@ -1,0 +1,104 @@
+"""Provenance (parameters, package versions, git revision) and atomic file output."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import subprocess
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+#: Root of the source tree (the folder holding models/, reference/ and feeddrive_mj/).
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+_PACKAGES = ("feeddrive-mj", "mujoco", "numpy", "scipy", "matplotlib", "imageio", "imageio-ffmpeg")
+
+
+def package_versions() -> dict[str, str]:
+    """Installed versions of the packages that produce the results, and Python's."""
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def git_revision() -> str:
+    """The source tree's git revision (with ``-dirty`` for local changes), or ``unknown``."""
+    try:
+        rev = subprocess.run(
+            ["git", "-C", str(REPO_ROOT), "describe", "--always", "--dirty", "--abbrev=12"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return rev or "unknown"
+
+
+def provenance(scenario=None) -> dict[str, Any]:
+    """What produced an output: versions, revision, date and (if given) the scenario."""
+    out: dict[str, Any] = {
+        "package_versions": package_versions(),
+        "git_revision": git_revision(),
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d"),
+    }
+    if scenario is not None:
+        out["scenario"] = scenario.to_dict()
+    return out
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> Path:
+    """Write ``data`` to a temporary file beside ``path``, then rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_text(path: Path, text: str) -> Path:
+    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+class AtomicPath:
+    """Context manager giving a temporary path beside ``path``; renamed into place on success.
+
+    For writers that need a file name (matplotlib, ffmpeg). On any exception the temporary
+    file is removed and ``path`` is left untouched.
+    """
+
+    def __init__(self, path: str | Path, suffix: str | None = None):
+        self.path = Path(path)
+        self.suffix = suffix if suffix is not None else self.path.suffix
+        self.tmp: Path | None = None
+
+    def __enter__(self) -> Path:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{self.path.stem}.", suffix=f".part{self.suffix}", dir=self.path.parent
+        )
+        os.close(fd)
+        self.tmp = Path(tmp)
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        assert self.tmp is not None
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)

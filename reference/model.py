@@ -1,0 +1,427 @@
+"""The feed-drive equations of motion: the per-instant solve and the piecewise integrator.
+
+:class:`ReferenceModel` holds one machine and one variant of the equations (``"as-printed"`` or
+``"corrected"``, see :data:`VARIANTS`). At each instant the unknowns
+
+    x = (h1'', h3'', h5'', theta_M'', theta_B'', f_P)
+
+come from ONE linear system: the table's Newton-Euler equations (paper eqs 14-16) and the
+base's (eqs 18-20), with s'' = a_Mt prescribed by the motion program. The system is block
+triangular: the base moment equation (20) holds no unknown but theta_B''; the base force
+equations (18-19) then give h5'' and h3''; the table's three equations (14-16) leave a 3x3
+system in (h1'', theta_M'', f_P) that :func:`_table_solve` eliminates by hand (two rows hold
+f_P linearly, eq 15 does not hold it at all). The derivation is docs/derivation.md; the
+differences between the two variants are docs/errata.md.
+
+State vector (paper frame, scenario units)::
+
+    y = (h1, h3, h5, theta_M, theta_B, h1', h3', h5', theta_M', theta_B')
+
+Imports: numpy, scipy and the engine-neutral input modules only (never mujoco).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from feeddrive_mj.motion import MotionProgram, Piece
+from feeddrive_mj.scenario import Scenario
+
+#: The two readings of the paper's equations.
+VARIANTS = ("as-printed", "corrected")
+
+#: Names of the state components, in order.
+STATE_NAMES = (
+    "h1",
+    "h3",
+    "h5",
+    "theta_M",
+    "theta_B",
+    "h1_dot",
+    "h3_dot",
+    "h5_dot",
+    "theta_M_dot",
+    "theta_B_dot",
+)
+
+#: Default relative tolerance of DOP853 (docs/convergence-reference.md: reference error
+#: < 1e-6 NRMSE on the paper presets, with margin).
+DEFAULT_RTOL = 1e-9
+
+#: Integration method (8th order Dormand-Prince with 7th order dense output).
+METHOD = "DOP853"
+
+
+class ReferenceDivergenceError(RuntimeError):
+    """The reference integration failed or produced a non-finite state (one-line message)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Fast scalar evaluation of one motion piece
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _PieceEval:
+    """Closed-form ``(s, V, a)`` of one :class:`~feeddrive_mj.motion.Piece`, with ``math``.
+
+    The same formulas as ``feeddrive_mj.motion._eval_piece`` (which works on numpy arrays and
+    costs ~5 us a call); a test checks the two agree to rounding. Unknown piece kinds fall back
+    to ``program.evaluate(t, piece=index)``.
+    """
+
+    piece: Piece
+    sigma: float
+    program: MotionProgram
+    index: int
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        p = self.piece
+        sig = self.sigma
+        tau = t - p.t0
+        kind = p.kind
+        if kind == "cycloid" or kind == "cyc-rise":
+            w = (2.0 * math.pi if kind == "cycloid" else math.pi) / p.span
+            h = sig * 0.5 * p.v_peak
+            return (
+                p.s0 + h * (tau - math.sin(w * tau) / w),
+                h * (1.0 - math.cos(w * tau)),
+                h * w * math.sin(w * tau),
+            )
+        if kind == "cyc-fall":
+            w = math.pi / p.span
+            h = sig * 0.5 * p.v_peak
+            return (
+                p.s0 + h * (tau + math.sin(w * tau) / w),
+                h * (1.0 + math.cos(w * tau)),
+                -h * w * math.sin(w * tau),
+            )
+        if kind == "const-acc":
+            return (p.s0 + p.v0 * tau + 0.5 * p.acc * tau * tau, p.v0 + p.acc * tau, p.acc)
+        if kind == "hold":
+            return (p.s0, 0.0, 0.0)
+        s, v, a = self.program.evaluate(t, piece=self.index)
+        return float(s), float(v), float(a)
+
+
+@dataclass(frozen=True)
+class _Hold:
+    """The table held at ``s`` (V = a = 0)."""
+
+    s: float
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        return (self.s, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One interval ``[t0, t1]`` on which s(t) is a single analytic expression.
+
+    Parameters
+    ----------
+    t0, t1 : float
+        Start and end [time] (``t1`` may be ``inf`` for the final hold).
+    motion : callable
+        ``t -> (s, V, a)`` [length, length/time, length/time^2].
+    sigma : float
+        sgn(V) on the open interval (-1, 0 or +1) [-].
+    """
+
+    t0: float
+    t1: float
+    motion: object
+    sigma: float
+
+
+def program_segments(program: MotionProgram) -> tuple[Segment, ...]:
+    """The program's pieces as integration segments (friction sign from ``sliding_sign``)."""
+    pieces = program.pieces
+    sig = program.direction
+    return tuple(
+        Segment(p.t0, p.t1, _PieceEval(p, sig, program, i), program.sliding_sign(i))
+        for i, p in enumerate(pieces)
+    )
+
+
+def hold_segments(s: float) -> tuple[Segment, ...]:
+    """A single segment with the table held at ``s`` [length] for all time."""
+    return (Segment(-math.inf, math.inf, _Hold(float(s)), 0.0),)
+
+
+# --------------------------------------------------------------------------------------------
+# The model
+# --------------------------------------------------------------------------------------------
+
+
+def _table_solve(mass, inertia, cx1, cx2, cy1, cy2, arm, rx, ry, rr):
+    """Solve the table's three equations for ``(h1'', theta_M'', f_P)``.
+
+    Rows (eqs 14, 15, 16 in the form both variants share)::
+
+        M cx1 h1'' + M cx2 thM'' - f_P = rx       (x force)
+        M cy1 h1'' + M cy2 thM''       = ry       (y force: no f_P)
+        I_M thM''   + arm f_P          = rr       (moment about P)
+
+    Eliminating f_P with the first row leaves a 2x2 system solved by Cramer's rule. Works on
+    floats and on numpy arrays alike.
+    """
+    b11 = mass * cy1
+    b12 = mass * cy2
+    b21 = arm * mass * cx1
+    b22 = inertia + arm * mass * cx2
+    r2 = rr + arm * rx
+    det = b11 * b22 - b12 * b21
+    h1dd = (ry * b22 - b12 * r2) / det
+    thmdd = (b11 * r2 - b21 * ry) / det
+    f_p = mass * cx1 * h1dd + mass * cx2 * thmdd - rx
+    return h1dd, thmdd, f_p
+
+
+class ReferenceModel:
+    """The paper's feed-drive equations for one machine and one variant.
+
+    Parameters
+    ----------
+    scenario : feeddrive_mj.scenario.Scenario
+        Machine, motion program and cutting force (scenario units).
+    variant : str
+        ``"corrected"`` (exact planar rigid-body mechanics, docs/derivation.md) or
+        ``"as-printed"`` (eqs 11-21 as the text prints them, OCR mended; docs/errata.md).
+
+    Notes
+    -----
+    The instance holds floats and the (frozen) scenario only: it pickles, and every method is
+    a pure function of its arguments.
+    """
+
+    def __init__(self, scenario: Scenario, variant: str = "corrected") -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
+        self.scenario = scenario
+        self.variant = variant
+        mc = scenario.machine
+        self.m, self.M, self.L = mc.m, mc.M, mc.L
+        self.a, self.b, self.l = mc.a, mc.b, mc.a + mc.b
+        self.c, self.H, self.H_P, self.H_W = mc.c, mc.H, mc.H_P, mc.H_W
+        self.I_B, self.I_M = mc.I_B, mc.I_M
+        self.k1, self.k2, self.k3 = mc.k1, mc.k2, mc.k3
+        self.c1, self.c2, self.c3 = mc.c1, mc.c2, mc.c3
+        self.mu, self.g = mc.mu, mc.g
+        self.f_cx, self.f_cy = scenario.cutting.f_cx, scenario.cutting.f_cy
+        self.omega_bound = mc.natural_frequency_bound()
+        self._solve = self._corrected if variant == "corrected" else self._printed
+
+    # ------------------------------------------------------------------ scales
+    def scales(self) -> np.ndarray:
+        """Characteristic magnitude of each state component, for ``atol`` and FD steps.
+
+        A deflection scale ``x_c = F_c / (k1 + k2 + k3)`` from the largest load
+        ``F_c = M (g + a_peak) + m g + |f_cx| + |f_cy|`` (a_peak: the program's peak
+        acceleration); angles ``x_c / L``; rates times ``omega_bound``. Built from the
+        scenario only, so it follows any consistent unit system.
+
+        Returns
+        -------
+        ndarray, shape (10,)
+            [length] x3, [rad] x2, [length/time] x3, [rad/time] x2.
+        """
+        prog = self.scenario.program()
+        tt = np.linspace(0.0, prog.duration, 2001)
+        a_peak = float(np.max(np.abs(prog.evaluate(tt)[2])))
+        f_c = self.M * (self.g + a_peak) + self.m * self.g + abs(self.f_cx) + abs(self.f_cy)
+        x_c = f_c / (self.k1 + self.k2 + self.k3)
+        q = np.array([x_c, x_c, x_c, x_c / self.L, x_c / self.L])
+        return np.concatenate([q, q * self.omega_bound])
+
+    # ------------------------------------------------------------------ per-instant solve
+    def solve(self, y, s, V, acc, sigma, trig=math):
+        """Accelerations, thrust and normal load at one instant (or at many: arrays).
+
+        Parameters
+        ----------
+        y : sequence of 10 floats, or array of shape (10, n)
+            State (see :data:`STATE_NAMES`) [length, rad, length/time, rad/time].
+        s, V, acc : float or array
+            Program position, velocity, acceleration of A along the base
+            [length, length/time, length/time^2].
+        sigma : float or array
+            sgn(V) with sgn(0) = 0 [-].
+        trig : module
+            ``math`` for floats (fast), ``numpy`` for arrays.
+
+        Returns
+        -------
+        tuple
+            ``(h1'', h3'', h5'', theta_M'', theta_B'', f_P, N)``
+            [length/time^2 x3, rad/time^2 x2, force, force].
+        """
+        return self._solve(y, s, V, acc, sigma, trig)
+
+    def rhs(self, t: float, y: np.ndarray, segment: Segment) -> np.ndarray:
+        """First-order right-hand side ``dy/dt`` on one segment [state units / time]."""
+        s, V, acc = segment.motion(t)
+        yl = y.tolist()
+        h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = self._solve(yl, s, V, acc, segment.sigma, math)
+        return np.array([yl[5], yl[6], yl[7], yl[8], yl[9], h1dd, h3dd, h5dd, thmdd, thbdd])
+
+    # ---------------------------------------------------------------- corrected (exact)
+    def _corrected(self, y, s, V, acc, sig, tr):
+        """Exact planar rigid-body mechanics of the machine (docs/derivation.md, section 3)."""
+        h1, h3, h5, thm, thb, dh1, dh3, dh5, dthm, dthb = y
+        M, m, L, a, l, H = self.M, self.m, self.L, self.a, self.l, self.H
+        mu, g = self.mu, self.g
+        phi = thm - thb
+        dphi = dthm - dthb
+        cb, sb = tr.cos(thb), tr.sin(thb)  # t_B = (cb, sb), n_B = (-sb, cb)
+        cm, sm = tr.cos(thm), tr.sin(thm)  # t_M = (cm, sm), n_M = (-sm, cm)
+        cp = cm * cb + sm * sb  # cos(phi)
+        sp = sm * cb - cm * sb  # sin(phi)
+        # interface forces, eq 17 (17c mended): f1 = k1 h1, f2 = c1 h1', f3 = k1 (h1 + l phi)...
+        f12 = self.k1 * h1 + self.c1 * dh1
+        f34 = self.k1 * (h1 + l * phi) + self.c1 * (dh1 + l * dphi)
+        N = f12 + f34
+        # support forces, eq 21: generalized forces in (h5, h3, theta_B about D)
+        f56 = self.k2 * h3 + self.c2 * dh3
+        f78 = self.k2 * (h3 + L * thb) + self.c2 * (dh3 + L * dthb)
+        f910 = self.k3 * h5 + self.c3 * dh5
+        fr = mu * N * sig  # friction magnitude along t_B (on the table: -fr t_B)
+
+        # --- base, eq 20 (moment about Q): interface wrench +N n_B at A and +l f34; the
+        # friction line passes through Q; supports -L f78 about D moved to Q.
+        tau_b = (
+            (s - 0.5 * L) * N
+            + l * f34
+            - L * f78
+            + 0.5 * L * cb * (f56 + f78)
+            - 0.5 * L * sb * f910
+        )
+        thbdd = tau_b / self.I_B
+        # eqs 18-19: m a_Q = N n_B + fr t_B - supports + m g j, a_Q = D'' + L/2 (thB'' n_B
+        # - thB'^2 t_B) (eq 11 exact)
+        fbx = -N * sb + fr * cb - f910
+        fby = N * cb + fr * sb - (f56 + f78) + m * g
+        h5dd = fbx / m + 0.5 * L * (thbdd * sb + dthb * dthb * cb)
+        h3dd = fby / m - 0.5 * L * (thbdd * cb - dthb * dthb * sb)
+
+        # --- table: a_P = D'' + a_Mt t_B + thB''(s n_B - h1 t_B) + h1'' n_B
+        #     + thM''(a n_M + H t_M) + w     (eqs 8, 12-13 exact; derivation.md eq D8)
+        # w: 2 V thB' n_B (Coriolis) - s thB'^2 t_B - 2 h1' thB' t_B - h1 thB'^2 n_B
+        #    - a thM'^2 t_M + H thM'^2 n_M
+        wb2 = dthb * dthb
+        wm2 = dthm * dthm
+        tcoef = acc - s * wb2 - 2.0 * dh1 * dthb - h1 * thbdd  # along t_B
+        ncoef = 2.0 * V * dthb + s * thbdd - h1 * wb2  # along n_B
+        apx = h5dd + tcoef * cb - ncoef * sb - a * wm2 * cm - H * wm2 * sm
+        apy = h3dd + tcoef * sb + ncoef * cb - a * wm2 * sm + H * wm2 * cm
+        # e = a n_M + H t_M multiplies thM''
+        ex = -a * sm + H * cm
+        ey = a * cm + H * sm
+        # forces on the table (eqs 14-15 exact): -N n_B - fr t_B + f_P i + cutting + M g j
+        rx = N * sb - fr * cb - self.f_cx - M * apx
+        ry = -N * cb - fr * sb + self.f_cy + M * g - M * apy
+        # moment about P (eq 16 exact): interfaces N (a cos phi + H sin phi) - l f34;
+        # friction fr (H cos phi - h1 - a sin phi); cutting at (c - a) t_M - H_W n_M from P.
+        ca = self.c - a
+        rr = (
+            N * (a * cp + H * sp)
+            - l * f34
+            + fr * (H * cp - h1 - a * sp)
+            + self.f_cy * (ca * cm + self.H_W * sm)
+            - self.f_cx * (self.H_W * cm - ca * sm)
+        )
+        # thrust f_P i at the nut P + H_P n_M: moment -H_P cos(thM) f_P
+        arm = self.H_P * cm
+        h1dd, thmdd, f_p = _table_solve(M, self.I_M, -sb, ex, cb, ey, arm, rx, ry, rr)
+        return h1dd, h3dd, h5dd, thmdd, thbdd, f_p, N
+
+    # ---------------------------------------------------------------- as printed
+    def _printed(self, y, s, V, acc, sig, tr):
+        """Eqs 11-21 as printed (17c mended, friction times sgn V): docs/errata.md."""
+        h1, h3, h5, thm, thb, dh1, dh3, dh5, dthm, dthb = y
+        M, m, L, a, b, l, H = self.M, self.m, self.L, self.a, self.b, self.l, self.H
+        mu, g = self.mu, self.g
+        phi = thm - thb
+        dphi = dthm - dthb
+        cb, sb = tr.cos(thb), tr.sin(thb)
+        cm, sm = tr.cos(thm), tr.sin(thm)
+        cp, sp = tr.cos(phi), tr.sin(phi)
+        f12 = self.k1 * h1 + self.c1 * dh1  # eqs 17a-b
+        f34 = self.k1 * (h1 + l * phi) + self.c1 * (dh1 + l * dphi)  # eqs 17c (mended), 17d
+        N = f12 + f34
+        f56 = self.k2 * h3 + self.c2 * dh3  # eqs 21a-b
+        f78 = self.k2 * (h3 + L * thb) + self.c2 * (dh3 + L * dthb)  # eqs 21c-d
+        f910 = self.k3 * h5 + self.c3 * dh5  # eqs 21e-f
+        fr = mu * N * sig  # mu N of eqs 14-15, 18-19, times sgn(V) (conventions.md)
+
+        # eq 20
+        tau_b = (
+            (f56 - f78) * cb * 0.5 * L
+            - f12 * (0.5 * L - s)
+            + f34 * (s + l - 0.5 * L)
+            - f910 * sb * 0.5 * L
+        )
+        thbdd = tau_b / self.I_B
+        # eqs 18, 19 with a_B of eq 11:
+        # a_Bx = h5'' - L/2 thB'' thB - L/2 thB'^2;  a_By = h3'' + L/2 thB'' - L/2 thB'^2 thB
+        wb2 = dthb * dthb
+        h5dd = (-f910 - N * sb + fr * cb) / m + 0.5 * L * (thbdd * thb + wb2)
+        h3dd = (N * cb - (f56 + f78) + fr * sb + m * g) / m - 0.5 * L * (thbdd - wb2 * thb)
+
+        # eq 12 without its h1'' and thM'' terms (-h1'' thB and -a thM'' thM)
+        ax0 = (
+            acc
+            - 3.0 * V * dthb * thb
+            - 3.0 * dh1 * dthb
+            + a * wb2
+            - s * wb2
+            - H * wb2 * thb
+            + h1 * wb2 * thb
+            - a * wb2 * thb * thb
+            + a * wb2 * thb * thm
+            - a * dthb * dthm
+            - a * dthm * dthm
+            + h5dd
+            + H * thbdd
+            - h1 * thbdd
+            - s * thbdd * thb
+        )
+        # eq 13 without its h1'' and a thM'' terms
+        ay0 = (
+            acc * thb
+            + 3.0 * V * dthb
+            - 3.0 * dh1 * dthb * thb
+            + H * wb2
+            - h1 * wb2
+            - s * wb2 * thb
+            + a * wb2 * thm
+            - a * dthb * dthm * thm
+            - a * dthm * dthm * thm
+            + h3dd
+            + s * thbdd
+            + H * thbdd * thb
+            - h1 * thbdd * thb
+            + a * thbdd * thb * thb
+            - a * thbdd * thb * thm
+        )
+        # eq 14: N sin thB - mu N cos thB + f_P - f_cx = M a_Mx
+        rx = N * sb - fr * cb - self.f_cx - M * ax0
+        # eq 15: -N cos thB - mu N sin thB + f_cy + M g = M a_My
+        ry = -N * cb - fr * sb + self.f_cy + M * g - M * ay0
+        # eq 16 without -f_P h_P; h_P = H_P - [h1 + (a+b)/2 sin thM] (nomenclature)
+        ca = self.c - a
+        rr = (
+            f12 * cp * a
+            + self.f_cy * ca * cm
+            - f34 * cp * b
+            + mu * sig * f12 * (H - h1 - a * sp)
+            - self.f_cx * (self.H_W * cm - ca * sm)
+            + mu * sig * f34 * (H - h1 - l * sp)
+        )
+        h_p = self.H_P - (h1 + 0.5 * l * sm)
+        h1dd, thmdd, f_p = _table_solve(M, self.I_M, -thb, -a * thm, 1.0, a, h_p, rx, ry, rr)
+        return h1dd, h3dd, h5dd, thmdd, thbdd, f_p, N

@@ -1,0 +1,141 @@
+"""Motion programs: exact kinematics, travel, symmetry, breakpoints, direction, hold."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from feeddrive_mj.motion import MotionProgram
+
+# Closed-form programs are evaluated in float64: values agree with their defining integrals
+# to rounding, i.e. a few ulps of the travel (1e-12 relative leaves a 1000x margin).
+EXACT_TOL = 1e-12
+# Finite-difference checks of V = s' and a = V' use a 4th-order central difference with step
+# DT = 1e-3 on functions whose 5th derivative is O(v_max (2 pi / T)^4): truncation error
+# ~ DT^4 v_max (2pi/T)^4 / 30 << 1e-12, and rounding ~ eps s / DT ~ 1e-13; 1e-9 relative to v_max
+# bounds both with margin.
+FD_TOL = 1e-9
+DT = 1e-3
+
+PROGRAMS = [
+    MotionProgram("cycloidal", 0.4, 0.8, 80.0),
+    MotionProgram("constant-acceleration", 0.4, 0.8, 80.0),
+    MotionProgram("asymmetric-cycloidal", 0.4, 0.8, 80.0, 0.25),
+    MotionProgram("asymmetric-cycloidal", 0.4, 0.8, 80.0, 0.75),
+    MotionProgram("cycloidal", 0.7, 0.1, 33.3),  # reverse travel, odd duration
+    MotionProgram("asymmetric-cycloidal", 0.6, 0.05, 12.5, 0.4),
+]
+IDS = [f"{p.profile}-{p.s_start}-{p.s_end}-r{p.peak_fraction}" for p in PROGRAMS]
+
+
+@pytest.mark.parametrize("prog", PROGRAMS, ids=IDS)
+def test_ends_at_rest_at_the_target_and_holds(prog: MotionProgram) -> None:
+    s, v, a = prog.evaluate(prog.duration, piece=len(prog.pieces) - 2)
+    assert abs(s - prog.s_end) < EXACT_TOL, f"s(T-) = {s} != s_end"
+    assert abs(v) < EXACT_TOL * prog.v_max, f"V(T-) = {v}"
+    for t in (prog.duration, prog.duration + 1.0, 10 * prog.duration):
+        assert prog.evaluate(t) == (prog.s_end, 0.0, 0.0)
+    s0, v0, _ = prog.evaluate(0.0)
+    assert (s0, v0) == (prog.s_start, 0.0)
+
+
+@pytest.mark.parametrize("prog", PROGRAMS, ids=IDS)
+def test_velocity_and_acceleration_are_the_derivatives(prog: MotionProgram) -> None:
+    for i, piece in enumerate(prog.pieces[:-1]):
+        ts = np.linspace(piece.t0 + 2 * DT, piece.t1 - 2 * DT, 41)
+        s = [np.asarray(prog.evaluate(ts + k * DT, piece=i)[0]) for k in (-2, -1, 1, 2)]
+        v = [np.asarray(prog.evaluate(ts + k * DT, piece=i)[1]) for k in (-2, -1, 1, 2)]
+        ds = (s[0] - 8 * s[1] + 8 * s[2] - s[3]) / (12 * DT)
+        dv = (v[0] - 8 * v[1] + 8 * v[2] - v[3]) / (12 * DT)
+        _, V, A = prog.evaluate(ts, piece=i)
+        assert np.max(np.abs(ds - V)) < FD_TOL * prog.v_max, "V != ds/dt"
+        assert np.max(np.abs(dv - A)) < FD_TOL * prog.v_max, "a != dV/dt"
+
+
+@pytest.mark.parametrize("prog", PROGRAMS, ids=IDS)
+def test_position_and_velocity_are_continuous_at_breakpoints(prog: MotionProgram) -> None:
+    for tb in prog.breakpoints:
+        left = prog.evaluate(tb, piece=prog.piece_index(tb, side="left"))
+        right = prog.evaluate(tb, piece=prog.piece_index(tb, side="right"))
+        assert abs(left[0] - right[0]) < EXACT_TOL, f"s jumps at {tb}"
+        assert abs(left[1] - right[1]) < EXACT_TOL * prog.v_max, f"V jumps at {tb}"
+
+
+@pytest.mark.parametrize("prog", PROGRAMS, ids=IDS)
+def test_peak_speed_and_travel(prog: MotionProgram) -> None:
+    t = np.linspace(0.0, prog.duration, 200001)
+    _, v, _ = prog.evaluate(t)
+    # grid resolution T/2e5 around a smooth maximum: error ~ (pi/2e5)^2 relative at most
+    assert abs(np.max(np.abs(v)) - prog.v_max) < 1e-8 * prog.v_max
+    assert np.all(v * prog.direction >= -EXACT_TOL), "the table moves backwards"
+    assert math.isclose(prog.travel, prog.v_max * prog.duration / 2, rel_tol=EXACT_TOL)
+
+
+def test_cycloid_is_eq_29_and_the_symmetric_asymmetric_program() -> None:
+    cyc = MotionProgram("cycloidal", 0.4, 0.8, 80.0)
+    sym = MotionProgram("asymmetric-cycloidal", 0.4, 0.8, 80.0, 0.5)
+    t = np.linspace(0, 80, 1601)
+    v29 = cyc.v_max / 2 * (1 - np.cos(2 * np.pi * t / 80.0))  # eq 29
+    assert np.max(np.abs(cyc.evaluate(t)[1] - v29)) < EXACT_TOL * cyc.v_max
+    for k in range(3):
+        assert np.max(np.abs(cyc.evaluate(t)[k] - sym.evaluate(t)[k])) < EXACT_TOL
+
+
+def test_breakpoints_and_acceleration_jumps() -> None:
+    assert MotionProgram("cycloidal", 0.4, 0.8, 80.0).breakpoints == (80.0,)
+    ca = MotionProgram("constant-acceleration", 0.4, 0.8, 80.0)
+    assert ca.breakpoints == (40.0, 80.0)
+    assert ca.acceleration_jumps == (40.0, 80.0)
+    asym = MotionProgram("asymmetric-cycloidal", 0.4, 0.8, 80.0, 0.25)
+    assert asym.breakpoints == (20.0, 80.0)
+    assert asym.acceleration_jumps == ()  # only the jerk jumps at r T
+    # constant acceleration: a = +-2 v_max / T
+    assert ca.evaluate(10.0)[2] == pytest.approx(2 * 0.01 / 80, rel=EXACT_TOL)
+    assert ca.evaluate(50.0)[2] == pytest.approx(-2 * 0.01 / 80, rel=EXACT_TOL)
+
+
+def test_asymmetric_peak_time() -> None:
+    for r in (0.25, 0.75):
+        p = MotionProgram("asymmetric-cycloidal", 0.4, 0.8, 80.0, r)
+        assert p.evaluate(r * 80.0)[1] == pytest.approx(p.v_max, rel=EXACT_TOL)
+        # type 2 (r = 0.25) accelerates hard early, type 3 (r = 0.75) decelerates hard late
+        a_max = np.max(np.abs(p.evaluate(np.linspace(0, 80, 8001))[2]))
+        expect = p.v_max * math.pi / (2 * min(r, 1 - r) * 80.0)
+        assert a_max == pytest.approx(expect, rel=1e-6)
+
+
+def test_reverse_direction_mirrors_the_forward_program() -> None:
+    fwd = MotionProgram("asymmetric-cycloidal", 0.2, 0.6, 40.0, 0.3)
+    rev = MotionProgram("asymmetric-cycloidal", 0.6, 0.2, 40.0, 0.3)
+    t = np.linspace(0, 50, 1001)
+    sf, vf, af = fwd.evaluate(t)
+    sr, vr, ar = rev.evaluate(t)
+    assert np.max(np.abs((sf - 0.2) + (sr - 0.6))) < EXACT_TOL
+    assert np.max(np.abs(vf + vr)) < EXACT_TOL and np.max(np.abs(af + ar)) < EXACT_TOL
+    assert rev.sliding_sign(0) == -1.0 and rev.sliding_sign(len(rev.pieces) - 1) == 0.0
+
+
+def test_sliding_sign_is_zero_at_rest() -> None:
+    p = MotionProgram("cycloidal", 0.4, 0.8, 80.0)
+    assert p.sliding_sign_at(0.0) == 0.0 and p.sliding_sign_at(80.0) == 0.0
+    assert p.sliding_sign_at(1.0) == 1.0 and p.sliding_sign_at(100.0) == 0.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(profile="linear", s_start=0, s_end=1, duration=1), "motion.profile"),
+        (dict(profile="cycloidal", s_start=0, s_end=1, duration=-1), "motion.duration"),
+        (dict(profile="cycloidal", s_start=0, s_end=1, duration=math.nan), "motion.duration"),
+        (dict(profile="cycloidal", s_start=1, s_end=1, duration=1), "motion.s_end"),
+        (
+            dict(profile="asymmetric-cycloidal", s_start=0, s_end=1, duration=1, peak_fraction=1),
+            "peak_fraction",
+        ),
+    ],
+)
+def test_invalid_programs_raise(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        MotionProgram(**kwargs)
