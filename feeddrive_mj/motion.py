@@ -21,6 +21,7 @@ The programs (conventions.md, "Motion programs"; ``D = |s_end - s_start|``, dire
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -35,7 +36,7 @@ class Piece:
 
     t0: float
     t1: float
-    kind: str  # "cyc-rise", "cyc-fall", "const-acc", "hold"
+    kind: str  # "cycloid", "cyc-rise", "cyc-fall", "const-acc" or "hold"
     s0: float  # position at t0 [length]
     v_peak: float  # v_max for the cosine pieces, unused otherwise [length/time]
     acc: float  # constant acceleration for "const-acc" (signed) [length/time^2]
@@ -93,7 +94,7 @@ class MotionProgram:
         """Peak speed ``2 D / T`` (same for every profile) [length/time]."""
         return 2.0 * self.travel / self.duration
 
-    @property
+    @functools.cached_property
     def pieces(self) -> tuple[Piece, ...]:
         """The analytic pieces, in time order; the last one is the hold after the stop."""
         return _build_pieces(self)

@@ -265,6 +265,12 @@ class OffscreenRenderer:
 
         self._ctx.make_current()
         mujoco.mjr_render(self._rect, self.scene, self._con)
+        return self.read(out)
+
+    def read(self, out: np.ndarray | None = None) -> np.ndarray:
+        """Read the whole buffer (after one or more ``mjr_render`` calls), top row first."""
+        import mujoco
+
         mujoco.mjr_readPixels(self._buf, None, self._rect, self._con)
         if out is None:
             return np.flipud(self._buf).copy()

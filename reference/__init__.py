@@ -1,0 +1,238 @@
+"""Reference solution: Cheng & Shiu's feed-drive equations (eqs 12-21) as an ODE, with SciPy.
+
+In the style of Drake's analytic benchmarks (``multibody/benchmarks/mass_damper_spring``):
+the machine, its coordinates, positive directions and units, then the equations' source.
+
+::
+
+            x (right) ------>            table: mass M, inertia I_M about P, length l = a + b
+            |                      c                              cutting point (c from A,
+            | y (down)          |<---->| x f_cy (down), f_cx (left)     H_W above P)
+            v                 +----------------+
+                              |        P (M)   |  <- P: a right of A, H above the guideway
+           nut: H_P below P ->|  f_P ->  o     |     thrust f_P along world x (reaction: ground)
+        guideway line ======= A ============== + ==================== (base top line, t_B)
+                       k1,c1 [/]            [/] k1,c1    interfaces at A and at A + l t_B
+      D ------------------------------- Q -------------------------------+
+      | base: mass m, inertia I_B about Q (L/2 from D on the top line)   |  length L
+      +------------------------------------------------------------------+
+     [/] k2,c2 (at D)     k3,c3 (at D, horizontal) ==[/]=   [/] k2,c2 (at the right end)
+    /////////////////////////////////  ground  ////////////////////////////////////////
+
+Coordinates (paper frame: x right, **y down**, angles positive from x toward y, so
+theta_B > 0 lowers the base's right end):
+
+============  ===================================================================  ==========
+name          meaning                                                              unit
+============  ===================================================================  ==========
+s             position of the table's left end A along the base from D (program)   length
+h1            A normal to the base, relative to it, + toward the base              length
+h3            vertical displacement of D, + down                                   length
+h5            horizontal displacement of D, + right                                length
+theta_M       absolute table rotation (phi = theta_M - theta_B relative)           rad
+theta_B       base rotation about D                                                rad
+f_P           ball-screw thrust along +x on the table at the nut (an output)       force
+N             signed normal load f1 + f2 + f3 + f4 (eq 17)                         force
+============  ===================================================================  ==========
+
+Any consistent units (the paper's presets use eq 22's dimensionless set, m = k2 = L = 1).
+
+Two variants (:data:`VARIANTS`): ``"corrected"`` is exact planar rigid-body mechanics of the
+machine above (no small-angle approximation; docs/derivation.md), ``"as-printed"`` is the
+text's equations with only OCR defects mended (docs/errata.md lists every difference).
+
+Public API: :func:`simulate`, :func:`static_equilibrium`, :func:`linear_modes`,
+:class:`ReferenceModel` (the right-hand side, the per-instant solve and a piecewise
+integrator), :class:`ReferenceDivergenceError`. Imports numpy, scipy and the engine-neutral
+``feeddrive_mj.scenario`` / ``.motion`` / ``.presets`` only.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from feeddrive_mj.scenario import Scenario
+from reference.model import (
+    DEFAULT_RTOL,
+    METHOD,
+    STATE_NAMES,
+    VARIANTS,
+    ReferenceDivergenceError,
+    ReferenceModel,
+    Segment,
+    hold_segments,
+    program_segments,
+)
+
+__all__ = [
+    "DEFAULT_RTOL",
+    "EQUILIBRIUM_KEYS",
+    "METHOD",
+    "SIGNALS",
+    "STATE_NAMES",
+    "VARIANTS",
+    "ReferenceDivergenceError",
+    "ReferenceModel",
+    "Segment",
+    "hold_segments",
+    "linear_modes",
+    "program_segments",
+    "simulate",
+    "static_equilibrium",
+]
+
+#: Signals of the engine contract (docs/architecture.md), in order.
+SIGNALS = (
+    "s",
+    "v",
+    "a",
+    "h1",
+    "h3",
+    "h5",
+    "theta_M",
+    "theta_B",
+    "f_P",
+    "N",
+    "h1_dot",
+    "h3_dot",
+    "h5_dot",
+    "theta_M_dot",
+    "theta_B_dot",
+)
+
+#: Keys of the static-equilibrium dicts.
+EQUILIBRIUM_KEYS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
+
+
+def static_equilibrium(
+    scenario: Scenario, s: float, variant: str = "corrected"
+) -> dict[str, float]:
+    """Static equilibrium with the table held at ``s``.
+
+    Gravity and the constant cutting force act; V = a_Mt = 0 and friction is off (sgn(0) = 0).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Machine and cutting force.
+    s : float
+        Position of A along the base from D [length].
+    variant : str
+        One of :data:`VARIANTS`.
+
+    Returns
+    -------
+    dict
+        :data:`EQUILIBRIUM_KEYS`: h1, h3, h5 [length], theta_M, theta_B [rad], f_P, N [force].
+    """
+    return ReferenceModel(scenario, variant).static_equilibrium(s)
+
+
+def linear_modes(scenario: Scenario, s: float, variant: str = "corrected") -> list[dict]:
+    """Oscillatory modes of the linearization about the static equilibrium at ``s``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Machine.
+    s : float
+        Table position [length], held.
+    variant : str
+        One of :data:`VARIANTS`.
+
+    Returns
+    -------
+    list of dict, sorted by frequency
+        ``frequency`` (undamped natural frequency ``|lambda|``) [rad/time],
+        ``damped_frequency`` (``Im lambda``) [rad/time], ``damping_ratio`` [-]; five modes
+        (h1, h3, h5, theta_M, theta_B) for an underdamped machine.
+    """
+    return ReferenceModel(scenario, variant).linear_modes(s)
+
+
+def simulate(scenario: Scenario, variant: str = "corrected", rtol: float | None = None) -> dict:
+    """Run the reference on a scenario: the engine contract of docs/architecture.md.
+
+    Starts from the static equilibrium at ``s_start`` and integrates piecewise between the
+    program's breakpoints with DOP853.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    variant : str
+        One of :data:`VARIANTS`.
+    rtol : float, optional
+        DOP853 relative tolerance [-]; default ``scenario.simulation.rtol`` or
+        :data:`DEFAULT_RTOL`. ``atol = rtol * ReferenceModel.scales()``.
+
+    Returns
+    -------
+    dict
+        ``t`` (== ``scenario.times()``), ``signals`` (:data:`SIGNALS`), ``equilibrium_start``,
+        ``equilibrium_end``, ``info`` (JSON-serialisable).
+
+    Raises
+    ------
+    ReferenceDivergenceError
+        If the integration fails or the state becomes non-finite.
+    """
+    wall0 = time.perf_counter()
+    if rtol is None:
+        rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
+    model = ReferenceModel(scenario, variant)
+    prog = scenario.program()
+    y0 = model.static_state(prog.s_start)
+    eq_start = model.static_equilibrium(prog.s_start)
+    eq_end = model.static_equilibrium(prog.s_end)
+    t = scenario.times()
+    atol = rtol * model.scales()
+    stats: dict = {}
+    Y = model.integrate(y0, t, rtol=rtol, atol=atol, stats=stats)
+
+    # Program values and friction sign, right-continuous at breakpoints.
+    s, v, a = prog.evaluate(t)
+    edges = np.array([p.t1 for p in prog.pieces[:-1]])
+    piece = np.searchsorted(edges, t, side="right")
+    signs = np.array([prog.sliding_sign(i) for i in range(len(prog.pieces))])
+    sigma = signs[piece]
+    out = model.solve(Y, s, v, a, sigma, np)
+    sig = {
+        "s": s,
+        "v": v,
+        "a": a,
+        "h1": Y[0],
+        "h3": Y[1],
+        "h5": Y[2],
+        "theta_M": Y[3],
+        "theta_B": Y[4],
+        "f_P": np.asarray(out[5], dtype=float),
+        "N": np.asarray(out[6], dtype=float),
+        "h1_dot": Y[5],
+        "h3_dot": Y[6],
+        "h5_dot": Y[7],
+        "theta_M_dot": Y[8],
+        "theta_B_dot": Y[9],
+    }
+    signals = {k: np.ascontiguousarray(sig[k], dtype=float) for k in SIGNALS}
+    info = {
+        "engine": "reference",
+        "variant": variant,
+        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
+        "rtol": float(rtol),
+        "atol": {k: float(x) for k, x in zip(STATE_NAMES, atol, strict=True)},
+        "nfev": stats["nfev"],
+        "segments": stats["segments"],
+        "breakpoints": [float(x) for x in prog.breakpoints],
+        "friction_sign": "sgn(V) of the piece; right-continuous at breakpoints, sgn(0) = 0",
+        "wall_time_s": time.perf_counter() - wall0,
+    }
+    return {
+        "t": t,
+        "signals": signals,
+        "equilibrium_start": eq_start,
+        "equilibrium_end": eq_end,
+        "info": info,
+    }

@@ -49,8 +49,9 @@ STATE_NAMES = (
 )
 
 #: Default relative tolerance of DOP853 (docs/convergence-reference.md: reference error
-#: < 1e-6 NRMSE on the paper presets, with margin).
-DEFAULT_RTOL = 1e-9
+#: <= 2e-8 NRMSE on cycloidal-v0.01 and constant-acceleration-v0.01: 50x below the 1e-6
+#: target).
+DEFAULT_RTOL = 1e-10
 
 #: Integration method (8th order Dormand-Prince with 7th order dense output).
 METHOD = "DOP853"
@@ -294,11 +295,7 @@ class ReferenceModel:
         # --- base, eq 20 (moment about Q): interface wrench +N n_B at A and +l f34; the
         # friction line passes through Q; supports -L f78 about D moved to Q.
         tau_b = (
-            (s - 0.5 * L) * N
-            + l * f34
-            - L * f78
-            + 0.5 * L * cb * (f56 + f78)
-            - 0.5 * L * sb * f910
+            (s - 0.5 * L) * N + l * f34 - L * f78 + 0.5 * L * cb * (f56 + f78) - 0.5 * L * sb * f910
         )
         thbdd = tau_b / self.I_B
         # eqs 18-19: m a_Q = N n_B + fr t_B - supports + m g j, a_Q = D'' + L/2 (thB'' n_B
@@ -425,3 +422,186 @@ class ReferenceModel:
         h_p = self.H_P - (h1 + 0.5 * l * sm)
         h1dd, thmdd, f_p = _table_solve(M, self.I_M, -thb, -a * thm, 1.0, a, h_p, rx, ry, rr)
         return h1dd, h3dd, h5dd, thmdd, thbdd, f_p, N
+
+    # ------------------------------------------------------------------ integration
+    def integrate(
+        self,
+        y0,
+        t_eval,
+        *,
+        t0: float = 0.0,
+        segments: tuple[Segment, ...] | None = None,
+        rtol: float | None = None,
+        atol=None,
+        stats: dict | None = None,
+    ) -> np.ndarray:
+        """Integrate from ``y0`` at ``t0`` and sample the state at ``t_eval``.
+
+        Integrates segment by segment (never across a breakpoint of the program) with
+        ``scipy.integrate.solve_ivp`` (:data:`METHOD`) and its dense output at ``t_eval``.
+
+        Parameters
+        ----------
+        y0 : array_like, shape (10,)
+            State at ``t0`` (see :data:`STATE_NAMES`) [length, rad, length/time, rad/time].
+        t_eval : array_like
+            Increasing sample times, all ``>= t0`` [time].
+        t0 : float
+            Start time [time].
+        segments : tuple of Segment, optional
+            The motion; default the scenario's program (:func:`program_segments`). Use
+            :func:`hold_segments` for free vibration with the table held.
+        rtol : float, optional
+            Relative tolerance [-]; default :data:`DEFAULT_RTOL`.
+        atol : float or array, optional
+            Absolute tolerance [state units]; default ``rtol * self.scales()``.
+        stats : dict, optional
+            If given, receives ``nfev`` and ``segments`` (number integrated).
+
+        Returns
+        -------
+        ndarray, shape (10, len(t_eval))
+            The state at ``t_eval``.
+
+        Raises
+        ------
+        ReferenceDivergenceError
+            Solver failure or a non-finite state (message names the scenario and time).
+        """
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or t_eval.size == 0 or t_eval[0] < t0:
+            raise ValueError("t_eval: must be a non-empty 1-D array of times >= t0")
+        segs = program_segments(self.scenario.program()) if segments is None else segments
+        rtol = DEFAULT_RTOL if rtol is None else float(rtol)
+        atol = rtol * self.scales() if atol is None else atol
+        edges = np.array([sg.t1 for sg in segs[:-1]])
+        idx = np.searchsorted(edges, t_eval, side="right")
+        out = np.empty((10, t_eval.size))
+        y = np.array(y0, dtype=float)
+        if y.shape != (10,) or not np.isfinite(y).all():
+            raise ReferenceDivergenceError(
+                f"reference ({self.variant}): scenario {self.scenario.name!r}: non-finite or "
+                f"malformed initial state at t = {t0:.6g}"
+            )
+        t = float(t0)
+        t_last = float(t_eval[-1])
+        nfev = 0
+        n_int = 0
+        for i, seg in enumerate(segs):
+            if seg.t1 <= t and i < len(segs) - 1:
+                continue  # segment entirely before t0
+            mask = idx == i
+            te = t_eval[mask]
+            t_stop = min(seg.t1, t_last)
+            if t_stop > t:
+                grid = te if te.size and te[-1] == t_stop else np.append(te, t_stop)
+                sol = solve_ivp(
+                    self.rhs, (t, t_stop), y, method=METHOD, t_eval=grid, args=(seg,),
+                    rtol=rtol, atol=atol,
+                )  # fmt: skip
+                nfev += sol.nfev
+                n_int += 1
+                if sol.status != 0 or sol.y.shape[1] != grid.size or not np.isfinite(sol.y).all():
+                    t_fail = float(sol.t[-1]) if sol.t.size else t
+                    raise ReferenceDivergenceError(
+                        f"reference ({self.variant}): scenario {self.scenario.name!r} diverged "
+                        f"after t = {t_fail:.6g} (segment {t:.6g}..{t_stop:.6g}): {sol.message}"
+                    )
+                out[:, mask] = sol.y[:, : te.size]
+                y = sol.y[:, -1].copy()
+                t = t_stop
+            elif te.size:
+                out[:, mask] = y[:, None]
+            if t >= t_last:
+                break
+        if stats is not None:
+            stats["nfev"] = int(nfev)
+            stats["segments"] = int(n_int)
+        return out
+
+    # ------------------------------------------------------------------ statics, modes
+    def _held_accel(self, y, s: float) -> np.ndarray:
+        """dy/dt with the table held at s (V = a_Mt = 0, friction off)."""
+        return self.rhs(0.0, np.asarray(y, dtype=float), hold_segments(s)[0])
+
+    def static_state(self, s: float) -> np.ndarray:
+        """Static equilibrium with the table held at ``s`` [length]: the state, shape (10,).
+
+        Newton's method on the five accelerations as functions of the five coordinates (rates
+        zero, V = a_Mt = 0, sgn(0) = 0: no friction), with a central-difference Jacobian. The
+        exact model is nonlinear only through the trigonometry of angles of order 1e-6, so it
+        converges in two or three iterations to rounding.
+        """
+        scale = self.scales()
+        y = np.zeros(10)
+        step = 1e-2 * scale[:5]
+        for _ in range(30):
+            r = self._held_accel(y, s)[5:]
+            jac = np.empty((5, 5))
+            for j in range(5):
+                yp = y.copy()
+                ym = y.copy()
+                yp[j] += step[j]
+                ym[j] -= step[j]
+                jac[:, j] = (self._held_accel(yp, s)[5:] - self._held_accel(ym, s)[5:]) / (
+                    2.0 * step[j]
+                )
+            dq = np.linalg.solve(jac, -r)
+            y[:5] += dq
+            if np.all(np.abs(dq) <= 1e-14 * scale[:5] + 1e-15 * np.abs(y[:5])):
+                break
+        else:  # pragma: no cover - a well-posed machine always converges
+            raise ReferenceDivergenceError(
+                f"reference ({self.variant}): scenario {self.scenario.name!r}: static "
+                f"equilibrium at s = {s:g} did not converge"
+            )
+        return y
+
+    def static_equilibrium(self, s: float) -> dict[str, float]:
+        """Static equilibrium at ``s`` [length]: h1, h3, h5, theta_M, theta_B, f_P, N."""
+        y = self.static_state(s)
+        out = self.solve(y.tolist(), float(s), 0.0, 0.0, 0.0, math)
+        keys = ("h1", "h3", "h5", "theta_M", "theta_B")
+        res = {k: float(v) for k, v in zip(keys, y[:5], strict=True)}
+        res["f_P"] = float(out[5])
+        res["N"] = float(out[6])
+        return res
+
+    def state_matrix(self, s: float) -> np.ndarray:
+        """Linearization ``A = d(dy/dt)/dy`` about the static equilibrium at ``s``, (10, 10).
+
+        Central differences with steps 1e-2 of :meth:`scales` (the equations are linear in
+        the state at that scale to ~1e-10, and rounding stays below 1e-12 relative).
+        """
+        y0 = self.static_state(s)
+        step = 1e-2 * self.scales()
+        A = np.empty((10, 10))
+        for j in range(10):
+            yp = y0.copy()
+            ym = y0.copy()
+            yp[j] += step[j]
+            ym[j] -= step[j]
+            A[:, j] = (self._held_accel(yp, s) - self._held_accel(ym, s)) / (2.0 * step[j])
+        return A
+
+    def linear_modes(self, s: float) -> list[dict[str, float]]:
+        """Oscillatory modes of the linearization about the static equilibrium at ``s``.
+
+        Returns
+        -------
+        list of dict, sorted by ``frequency``
+            ``frequency``: undamped natural frequency ``|lambda|`` [rad/time];
+            ``damped_frequency``: ``Im lambda`` [rad/time]; ``damping_ratio``:
+            ``-Re lambda / |lambda|`` [-]. One entry per complex-conjugate pair.
+        """
+        lam = np.linalg.eigvals(self.state_matrix(s))
+        modes = [
+            {
+                "frequency": float(abs(x)),
+                "damped_frequency": float(x.imag),
+                "damping_ratio": float(-x.real / abs(x)),
+            }
+            for x in lam
+            if x.imag > 0.0
+        ]
+        return sorted(modes, key=lambda d: d["frequency"])

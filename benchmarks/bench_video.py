@@ -1,0 +1,86 @@
+"""Benchmark: 10 s of 1280x720 video at 30 fps (300 frames), rendered and encoded.
+
+Budget (issue 4): at most 60 s on a 2-core CPU machine (Mesa llvmpipe through EGL). The figure
+is also reported as a ratio to rendering the same 300 frames *bare* (no ghost, no panel, no
+encoding) in the same run, so it can be compared across machines. A timing script, not a test:
+it prints a table and asserts nothing.
+
+    .venv/bin/python benchmarks/bench_video.py [--preset NAME] [--out FILE.mp4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from feeddrive_mj.render import VideoRenderer, select_backend
+from feeddrive_mj.render_encode import VideoWriter
+from feeddrive_mj.runner import run
+
+SIZE = (1280, 720)
+FPS = 30
+FRAMES = 300  # 10 s of video
+BUDGET_S = 60.0
+
+
+def _render(result, *, ghost: bool, panel: bool, out: Path | None) -> tuple[float, float]:
+    """Wall time of setting up and of rendering (and encoding, if ``out``) FRAMES frames [s]."""
+    t0 = time.perf_counter()
+    speed = float(result.mujoco.time[-1]) / (FRAMES / FPS)  # the run fills the 300 frames
+    with VideoRenderer(result, SIZE, fps=FPS, speed=speed, ghost=ghost, panel=panel) as vr:
+        setup = time.perf_counter() - t0
+        n = min(FRAMES, vr.n_frames)
+        buf = np.empty((SIZE[1], SIZE[0], 3), np.uint8)
+        t1 = time.perf_counter()
+        if out is None:
+            for k in range(n):
+                vr.frame(k, buf)
+        else:
+            with VideoWriter(out, SIZE, FPS) as w:
+                for k in range(n):
+                    w.write(vr.frame(k, buf))
+        return setup, time.perf_counter() - t1
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="cycloidal-v0.04")
+    ap.add_argument("--out", type=Path, default=None, help="keep the video here")
+    args = ap.parse_args(argv)
+
+    backend = select_backend()
+    t0 = time.perf_counter()
+    result = run(args.preset, engine="both")
+    t_run = time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = args.out or Path(tmp) / "bench.mp4"
+        rows = []
+        s_bare, r_bare = _render(result, ghost=False, panel=False, out=None)
+        rows.append(("bare render (no ghost, no panel)", s_bare, r_bare))
+        s_full, r_full = _render(result, ghost=True, panel=True, out=None)
+        rows.append(("full frames, not encoded", s_full, r_full))
+        s_enc, r_enc = _render(result, ghost=True, panel=True, out=out)
+        rows.append(("full frames + H.264 encoding", s_enc, r_enc))
+        size_mb = out.stat().st_size / 1e6
+
+    print(f"backend {backend}, preset {args.preset} (run both engines: {t_run:.1f} s), "
+          f"{FRAMES} frames {SIZE[0]}x{SIZE[1]} @ {FPS} fps, video {size_mb:.1f} MB")
+    print(f"{'case':<36} {'setup [s]':>10} {'frames [s]':>11} {'ms/frame':>9} {'ratio':>7}")
+    for name, setup, frames in rows:
+        print(f"{name:<36} {setup:>10.2f} {frames:>11.2f} {1000 * frames / FRAMES:>9.1f} "
+              f"{frames / r_bare:>7.2f}")
+    total = s_enc + r_enc
+    verdict = "within" if total <= BUDGET_S else "OVER"
+    print(f"rendered and encoded in {total:.1f} s (setup included): {verdict} the "
+          f"{BUDGET_S:.0f} s budget; {total / r_bare:.2f} x the bare render")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""Convergence study of the reference integrator (docs/convergence-reference.md).
+
+Two independent checks of the numerical error of :func:`reference.simulate`:
+
+1. DOP853 at decreasing ``rtol`` against a much tighter run (``rtol = 1e-13``).
+2. A fixed-step classical RK4 of our own (:func:`rk4_integrate`) at halving steps, which must
+   show its order 4, against the same tight DOP853 run.
+
+Errors are NRMSE: RMS of the difference over RMS of the reference's deviation from its t = 0
+value (the agreement metric of the project). Run as a script::
+
+    .venv/bin/python -m reference.convergence            # prints the tables (Markdown)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from feeddrive_mj.presets import preset
+from feeddrive_mj.scenario import Scenario
+from reference.model import ReferenceModel, Segment, program_segments
+
+#: Signals scored in the study (state components), with their index in the state vector.
+SCORED = {"h1": 0, "h3": 1, "h5": 2, "theta_M": 3, "theta_B": 4}
+
+
+def nrmse(x: np.ndarray, ref: np.ndarray) -> float:
+    """RMS(x - ref) / RMS(ref - ref[0]) [-]."""
+    den = math.sqrt(float(np.mean((ref - ref[0]) ** 2)))
+    return math.sqrt(float(np.mean((x - ref) ** 2))) / den
+
+
+def rk4_integrate(
+    model: ReferenceModel,
+    y0,
+    t_end: float,
+    dt: float,
+    every: int = 1,
+    segments: tuple[Segment, ...] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Classical fixed-step RK4 from t = 0, stepping exactly onto every breakpoint.
+
+    Parameters
+    ----------
+    model : ReferenceModel
+        The equations.
+    y0 : array_like, shape (10,)
+        Initial state.
+    t_end : float
+        End time [time]; every breakpoint and ``t_end`` must be a whole number of steps.
+    dt : float
+        Step [time].
+    every : int
+        Keep every ``every``-th step in the output.
+    segments : tuple of Segment, optional
+        The motion (default: the scenario's program).
+
+    Returns
+    -------
+    t, Y : ndarray
+        Sample times (``k * every * dt``) and states, shape (10, n).
+    """
+    segs = program_segments(model.scenario.program()) if segments is None else segments
+    rhs = model.rhs
+    y = np.array(y0, dtype=float)
+    ts = [0.0]
+    ys = [y.copy()]
+    k = 0
+    t = 0.0
+    for seg in segs:
+        t1 = min(seg.t1, t_end)
+        if t1 <= t:
+            continue
+        n = round((t1 - t) / dt)
+        if abs(n * dt - (t1 - t)) > 1e-9 * max(1.0, t1):
+            raise ValueError(f"dt = {dt:g} does not divide the segment [{t:g}, {t1:g}]")
+        t_seg0 = t
+        for j in range(n):
+            tj = t_seg0 + j * dt
+            k1 = rhs(tj, y, seg)
+            k2 = rhs(tj + 0.5 * dt, y + 0.5 * dt * k1, seg)
+            k3 = rhs(tj + 0.5 * dt, y + 0.5 * dt * k2, seg)
+            k4 = rhs(tj + dt, y + dt * k3, seg)
+            y = y + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k += 1
+            if k % every == 0:
+                ts.append(k * dt)
+                ys.append(y.copy())
+        t = t1
+        if t >= t_end:
+            break
+    return np.array(ts), np.array(ys).T
+
+
+def study(
+    names: tuple[str, ...] = ("cycloidal-v0.01", "constant-acceleration-v0.01"),
+    variant: str = "corrected",
+    rtols: tuple[float, ...] = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11),
+    rtol_ref: float = 1e-13,
+    rk4_steps: tuple[float, ...] = (0.04, 0.02, 0.01, 0.005, 0.0025),
+    compare_every: float = 0.04,
+) -> dict:
+    """Run the convergence study.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Preset names.
+    variant : str
+        Equations variant.
+    rtols : tuple of float
+        DOP853 tolerances to score [-].
+    rtol_ref : float
+        Tolerance of the tight run everything is scored against [-].
+    rk4_steps : tuple of float
+        RK4 steps [time], each a divisor of ``compare_every`` and of every breakpoint.
+    compare_every : float
+        Spacing of the common comparison grid for RK4 [time].
+
+    Returns
+    -------
+    dict
+        ``{name: {"dop853": [...], "rk4": [...]}}`` with per-signal NRMSE, nfev, wall time
+        and, for RK4, the observed order between successive steps.
+    """
+    out: dict = {}
+    for name in names:
+        sc: Scenario = preset(name)
+        model = ReferenceModel(sc, variant)
+        y0 = model.static_state(sc.motion.s_start)
+        t_grid = sc.times()
+        ref = model.integrate(y0, t_grid, rtol=rtol_ref)
+        rows = []
+        for rtol in rtols:
+            stats: dict = {}
+            w0 = time.perf_counter()
+            Y = model.integrate(y0, t_grid, rtol=rtol, stats=stats)
+            wall = time.perf_counter() - w0
+            err = {k: nrmse(Y[i], ref[i]) for k, i in SCORED.items()}
+            rows.append({"rtol": rtol, "nfev": stats["nfev"], "wall_s": wall, "nrmse": err})
+        # RK4 on a common grid every `compare_every`
+        t_end = sc.simulation.t_end
+        stride = round(compare_every / sc.output_step())
+        ref_c = ref[:, ::stride]
+        t_c = t_grid[::stride]
+        rk_rows = []
+        for dt in rk4_steps:
+            every = round(compare_every / dt)
+            w0 = time.perf_counter()
+            t_rk, Y = rk4_integrate(model, y0, t_end, dt, every=every)
+            wall = time.perf_counter() - w0
+            n = min(t_rk.size, t_c.size)
+            assert np.allclose(t_rk[:n], t_c[:n], rtol=0, atol=1e-9)
+            err = {k: nrmse(Y[i, :n], ref_c[i, :n]) for k, i in SCORED.items()}
+            rk_rows.append({"dt": dt, "wall_s": wall, "nrmse": err})
+        for prev, cur in zip(rk_rows[:-1], rk_rows[1:], strict=True):
+            cur["order"] = {k: math.log2(prev["nrmse"][k] / cur["nrmse"][k]) for k in SCORED}
+        out[name] = {"dop853": rows, "rk4": rk_rows}
+    return out
+
+
+def _markdown(res: dict) -> str:
+    lines = []
+    keys = list(SCORED)
+    for name, r in res.items():
+        lines.append(f"### {name}\n\nDOP853 vs rtol = 1e-13 (NRMSE):\n")
+        lines.append("| rtol | nfev | wall [s] | " + " | ".join(keys) + " |")
+        lines.append("|---" * (3 + len(keys)) + "|")
+        for row in r["dop853"]:
+            errs = " | ".join(f"{row['nrmse'][k]:.2e}" for k in keys)
+            lines.append(f"| {row['rtol']:.0e} | {row['nfev']} | {row['wall_s']:.2f} | {errs} |")
+        lines.append("\nRK4 (fixed step) vs DOP853 rtol = 1e-13 (NRMSE; observed order):\n")
+        lines.append("| dt | wall [s] | " + " | ".join(keys) + " |")
+        lines.append("|---" * (2 + len(keys)) + "|")
+        for row in r["rk4"]:
+            cells = []
+            for k in keys:
+                o = row.get("order", {}).get(k)
+                cells.append(f"{row['nrmse'][k]:.2e}" + (f" ({o:.2f})" if o is not None else ""))
+            lines.append(f"| {row['dt']:g} | {row['wall_s']:.2f} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(_markdown(study()))

@@ -1,0 +1,153 @@
+"""The command line, through subprocess: outputs, one-line errors, exit codes, no traceback."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from feeddrive_mj.presets import PRESETS
+
+REQUIRED_COLUMNS = ["t", "s", "v", "a", "h1", "h3", "h5", "theta_M", "theta_B", "f_P"]
+
+
+def feeddrive(*args: str, timeout: float = 240, cwd: Path | None = None):
+    """Run ``python -m feeddrive_mj.cli ARGS`` and return the completed process."""
+    return subprocess.run(
+        [sys.executable, "-m", "feeddrive_mj.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+    )
+
+
+def assert_one_line_error(proc, *fragments: str) -> None:
+    assert proc.returncode != 0, f"exit 0 on bad input: {proc.stdout}"
+    err = proc.stderr.strip()
+    assert "Traceback" not in err, f"traceback shown:\n{err}"
+    assert len(err.splitlines()) == 1, f"error is not one line:\n{err}"
+    for frag in fragments:
+        assert frag in err, f"{frag!r} not in {err!r}"
+
+
+def write_scenario(tmp_path: Path, old: str, new: str) -> Path:
+    text = PRESETS["cycloidal-v0.04"].toml()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+def test_presets_lists_every_preset() -> None:
+    proc = feeddrive("presets")
+    assert proc.returncode == 0, proc.stderr
+    for name in PRESETS:
+        assert name in proc.stdout
+
+
+def test_presets_show_is_a_valid_scenario_file(tmp_path: Path) -> None:
+    proc = feeddrive("presets", "--show", "asymmetric-r0.75")
+    assert proc.returncode == 0, proc.stderr
+    path = tmp_path / "p.toml"
+    path.write_text(proc.stdout)
+    from feeddrive_mj.scenario import load_scenario
+
+    assert load_scenario(path) == PRESETS["asymmetric-r0.75"].scenario()
+
+
+@pytest.mark.parametrize(
+    "old, new, fragments",
+    [
+        ("M = 0.06 ", "M = -0.06 ", ("machine.M", "> 0")),
+        ("mu = 0.1 ", "mu = 0.1\nnu = 0.3 ", ("machine.nu", "unknown key")),
+        ("a = 0.1 ", "a = 1.1 ", ("machine.a", "table length")),
+        ("s_end = 0.8 ", "s_end = 0.9 ", ("motion.s_end", "stay on the base")),
+        ("k1 = 5.0 ", "k1 = nan ", ("machine.k1", "finite")),
+    ],
+)
+def test_bad_scenario_exits_nonzero_with_one_line(tmp_path, old, new, fragments) -> None:
+    path = write_scenario(tmp_path, old, new)
+    proc = feeddrive("run", str(path), "--out", str(tmp_path / "out"))
+    assert_one_line_error(proc, *fragments)
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_unknown_preset_and_missing_file(tmp_path: Path) -> None:
+    assert_one_line_error(feeddrive("presets", "--show", "nope"), "preset", "nope")
+    proc = feeddrive("run", "--preset", "nope", "--out", str(tmp_path))
+    assert_one_line_error(proc, "nope")
+    proc = feeddrive("run", str(tmp_path / "missing.toml"), "--out", str(tmp_path))
+    assert_one_line_error(proc, "missing.toml", "cannot read")
+
+
+def test_usage_errors_exit_2() -> None:
+    proc = feeddrive("run")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_run_writes_csv_summary_and_plot(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = feeddrive("run", "--preset", "cycloidal-v0.04", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    for name in ("reference.csv", "mujoco.csv", "summary.json", "response.png", "scenario.toml"):
+        assert (out / name).is_file(), f"{name} missing"
+    for name in ("reference.csv", "mujoco.csv"):
+        with open(out / name) as fh:
+            header = next(csv.reader(fh))
+        assert header[: len(REQUIRED_COLUMNS)] == REQUIRED_COLUMNS
+    summary = json.loads((out / "summary.json").read_text())
+    assert "mujoco vs reference:corrected" in summary["agreement"]
+    assert summary["provenance"]["package_versions"]["mujoco"] != "not installed"
+    assert summary["parameters"]["machine"]["M"] == 0.06
+    h1 = summary["engines"]["mujoco"]["peaks"]["h1"]
+    assert set(h1) == {"motion", "after_stop_10", "after_stop"}
+    leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert not leftovers, f"temporary files left: {leftovers}"
+
+
+def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "feeddrive_mj.cli", "run", "--preset", "cycloidal-v0.01",
+         "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(2.0)  # inside the engine runs (each takes longer than this)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert "Traceback" not in err, err
+    files = list(out.iterdir()) if out.exists() else []
+    assert not [f for f in files if f.suffix in (".csv", ".json", ".png")], files
+    assert not [f for f in files if f.name.startswith(".")], f"temporary files left: {files}"
+
+
+def test_reference_only_as_printed(tmp_path: Path) -> None:
+    out = tmp_path / "ref"
+    proc = feeddrive(
+        "run", "--preset", "cycloidal-v0.04", "--engine", "reference",
+        "--reference-variant", "as-printed", "--out", str(out), "--no-plot",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "reference.csv").is_file() and not (out / "mujoco.csv").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["engines"]) == ["reference:as-printed"]
+
+
+def test_cli_module_only_dispatches() -> None:
+    """cli.py parses and dispatches: no physics, no file writing of its own."""
+    src = Path(__file__).resolve().parents[1] / "feeddrive_mj" / "cli.py"
+    text = src.read_text()
+    for forbidden in ("import numpy", "import mujoco", "open(", "write_text"):
+        assert forbidden not in text, f"cli.py contains {forbidden!r}"
+    assert os.path.getsize(src) < 12_000

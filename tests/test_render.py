@@ -1,0 +1,287 @@
+"""Offscreen video (feeddrive_mj.render): backend, options, frames, geometry, ghost, files.
+
+One MuJoCo + reference run of a shortened cycloidal-v0.04 scenario is shared by the module.
+Where no headless OpenGL backend works, the rendering tests skip with the backend's message.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from feeddrive_mj import render
+from feeddrive_mj.presets import preset
+from feeddrive_mj.render import (
+    RenderBackendError,
+    VideoOptionError,
+    VideoRenderer,
+    default_speed,
+    parse_size,
+    probe_backend,
+    render_video,
+)
+from feeddrive_mj.results import Response, RunResult
+
+#: Small frames keep the module fast; the geometry checks scale with the pixel size.
+SIZE = (480, 270)
+FPS = 10
+
+#: Pixel tolerance of the table's silhouette against the projection of its corners. The
+#: silhouette extreme is a box corner, so the only errors are the pixel grid (0.5 px), MSAA
+#: edge blending that the colour threshold cuts at about half coverage (0.5 px) and the
+#: renderer's rasterisation rule (0.5 px): 1.5 px. A wrong sign of h1 (or h1 not magnified)
+#: moves the table by more than MIN_H1_SPREAD_PX, which the test makes sure of.
+POSITION_TOL_PX = 1.5
+#: The magnified h1 must move the table by at least this much over the checked frames [px],
+#: so the position check is sensitive to h1 and not only to s.
+MIN_H1_SPREAD_PX = 6.0
+
+
+@pytest.fixture(scope="module")
+def backend() -> str:
+    try:
+        return render.select_backend()
+    except RenderBackendError as exc:
+        pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="module")
+def result() -> RunResult:
+    from feeddrive_mj.runner import run
+
+    sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 30.0}, name="render-test")
+    return run(sc, engine="both")
+
+
+def _offset_reference(result: RunResult, dh1: float) -> RunResult:
+    """The run with the reference replaced by the MuJoCo response, h1 shifted by ``dh1``."""
+    mj = result.mujoco
+    sig = dict(mj.signals)
+    sig["h1"] = sig["h1"] + dh1
+    ref = Response("reference:corrected", mj.time, sig, mj.units)
+    return RunResult(result.scenario, {"mujoco": mj, "reference:corrected": ref})
+
+
+# ------------------------------------------------------------------------------ no GL needed
+def test_probe_times_out_instead_of_hanging():
+    t0 = time.perf_counter()
+    reason = probe_backend("egl", timeout=1.0, code="import time; time.sleep(60)")
+    elapsed = time.perf_counter() - t0
+    assert reason is not None and "did not finish" in reason, reason
+    assert elapsed < 10.0, f"the probe took {elapsed:.1f} s despite a 1 s timeout"
+
+
+def test_probe_reports_a_failing_backend_in_one_line():
+    reason = probe_backend("egl", code="raise SystemExit('no EGL display here')")
+    assert reason == "no EGL display here"
+
+
+def test_backend_error_names_the_packages(monkeypatch):
+    monkeypatch.setattr(render.render_backend, "_selected", None)
+    monkeypatch.setattr(render.render_backend, "_probe_cache", {"egl": "broken", "osmesa": "gone"})
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    with pytest.raises(RenderBackendError, match="libegl1.*libosmesa6") as info:
+        render.select_backend()
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "option"),
+    [
+        ({"size": "1280"}, "size"),
+        ({"size": (641, 360)}, "size"),
+        ({"size": (16, 16)}, "size"),
+        ({"fps": 0}, "fps"),
+        ({"fps": 2.5}, "fps"),
+        ({"magnify": -1.0}, "magnify"),
+        ({"speed": float("nan")}, "speed"),
+        ({"out": "clip.avi"}, "out"),
+        ({"camera": ""}, "camera"),
+    ],
+)
+def test_bad_options_are_one_line_errors_naming_the_option(tmp_path, kwargs, option):
+    out = tmp_path / kwargs.pop("out", "clip.mp4")
+    with pytest.raises(VideoOptionError, match=f"^{option}: ") as info:
+        render_video("cycloidal-v0.04", out, progress=False, **kwargs)
+    assert "\n" not in str(info.value)
+    assert not list(tmp_path.iterdir())
+
+
+def test_parse_size_and_default_speed():
+    assert parse_size("1280x720") == (1280, 720)
+    assert parse_size((320, 180)) == (320, 180)
+    for t_end in (60.0, 80.0, 120.0, 7.0, 1000.0):
+        seconds = t_end / default_speed(t_end)
+        assert 10.0 <= seconds <= 15.0, (t_end, seconds)
+    assert default_speed(120.0) == 10.0
+
+
+# ------------------------------------------------------------------------------ rendering
+def test_frames_are_not_blank_and_are_deterministic(backend, result):
+    with VideoRenderer(result, SIZE, fps=FPS) as vr:
+        k = vr.n_frames // 2
+        a = vr.frame(k).copy()
+        b = vr.frame(0).copy()
+    with VideoRenderer(result, SIZE, fps=FPS) as vr2:
+        a2 = vr2.frame(k).copy()
+    view = a[: vr.view_height]
+    assert view.std() > 10.0, "the 3D view is (nearly) uniform"
+    assert len(np.unique(view.reshape(-1, 3), axis=0)) > 50, "the 3D view has too few colours"
+    assert not np.array_equal(a, b), "frames at different times are identical"
+    np.testing.assert_array_equal(a, a2, err_msg="same run and options gave different frames")
+
+
+def _rot_y(theta: float) -> np.ndarray:
+    """Rotation about world +y (MuJoCo hinge axis 0 1 0): +theta takes +x toward -z."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _table_slab_corners(vr: VideoRenderer, k: int) -> np.ndarray:
+    """World corners of the table slab at frame k, from the signals by plane geometry alone.
+
+    Paper frame (y down) to MuJoCo (z up): D = (X h5, 0, -X h3); A = D + R(X theta_B) (s, 0,
+    -X h1); a table point p = A + R(X theta_M) p_table. The slab's box in the table frame is
+    read from the compiled model (geometry, not a computed pose).
+    """
+    import mujoco
+
+    sig = vr.solid_q  # s true scale, deflections already times X (render.joint_values)
+    m = vr.rm.model
+    gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table_slab")
+    centre, half = m.geom_pos[gid], m.geom_size[gid]
+    theta_b = sig["theta_B"][k]
+    theta_m = theta_b + sig["phi"][k]
+    d = np.array([sig["h5"][k], 0.0, -sig["h3"][k]])
+    a = d + _rot_y(theta_b) @ np.array([sig["s"][k], 0.0, -sig["h1"][k]])
+    signs = np.array([[i, j, n] for i in (-1, 1) for j in (-1, 1) for n in (-1, 1)], float)
+    local = centre + signs * half
+    return a + local @ _rot_y(theta_m).T
+
+
+def _blue_mask(img: np.ndarray) -> np.ndarray:
+    """Pixels of the table's blue (table_mat 0.2 0.45 0.75); nothing else in the scene is blue."""
+    rgb = img.astype(int)
+    return (rgb[..., 2] - rgb[..., 0] > 60) & (rgb[..., 2] - rgb[..., 1] > 15)
+
+
+def test_table_is_where_the_simulation_says(backend, result):
+    mj = result.mujoco
+    amp = float(np.max(np.abs(mj.signals["h1"] - mj.signals["h1"][0])))
+    # Magnify so that h1 moves the table by about 4 % of l: many pixels, small rotations.
+    magnify = 0.04 * result.scenario.machine.l / amp
+    with VideoRenderer(result, SIZE, fps=FPS, magnify=magnify, ghost=False, panel=False) as vr:
+        errors, rows = [], []
+        for k in np.linspace(0, vr.n_frames - 1, 7).astype(int):
+            view = vr.render_view(int(k))
+            expected = vr.world_to_pixel(_table_slab_corners(vr, int(k)))
+            mask = _blue_mask(view)
+            assert mask.sum() > 50, f"frame {k}: the table is not visible"
+            cols = np.nonzero(mask.any(axis=0))[0]
+            rows_hit = np.nonzero(mask.any(axis=1))[0]
+            # pixel i covers [i, i + 1): the silhouette spans [first, last + 1)
+            got = np.array([cols[0], cols[-1] + 1, rows_hit[0], rows_hit[-1] + 1], float)
+            want = np.array([expected[:, 0].min(), expected[:, 0].max(),
+                             expected[:, 1].min(), expected[:, 1].max()])
+            errors.append(np.abs(got - want))
+            rows.append(want[2])
+        err = np.max(errors)
+        assert err <= POSITION_TOL_PX, f"table silhouette off by {err:.2f} px: {np.round(errors, 2)}"
+        assert np.ptp(rows) > MIN_H1_SPREAD_PX, "h1 hardly moves the table: the check is weak"
+
+
+def _green_pixels(img: np.ndarray) -> int:
+    """Pixels of the ghost's green (nothing else in the scene is green)."""
+    rgb = img.astype(int)
+    return int(((rgb[..., 1] - rgb[..., 0] > 40) & (rgb[..., 1] - rgb[..., 2] > 25)).sum())
+
+
+def test_ghost_shows_where_the_engines_differ_and_hides_where_they_agree(backend, result):
+    l = result.scenario.machine.l  # noqa: E741 - the paper's symbol
+    magnify = 1.0e4
+    # Same response for both engines: the ghost lies inside the solid.
+    same = _offset_reference(result, 0.0)
+    # The reference lifted by 10 % of l (after magnification), h1 < 0 is away from the base.
+    lifted = _offset_reference(result, -0.10 * l / magnify)
+    counts = {}
+    for name, res in (("same", same), ("lifted", lifted)):
+        with VideoRenderer(res, SIZE, fps=FPS, magnify=magnify, panel=False) as vr:
+            counts[name] = _green_pixels(vr.render_view(vr.n_frames // 2))
+    # The slab is ~ 0.2 x 0.01 L, ~ 70 x 4 px here; lifted by 0.02 L (~ 7 px) it shows a band of
+    # several hundred pixels. Agreement leaves at most stray edge pixels.
+    assert counts["lifted"] > 150, counts
+    assert counts["same"] < 0.1 * counts["lifted"], counts
+
+
+def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "clip.mp4"
+    facts = render_video(result.scenario, out, size=SIZE, fps=FPS, speed=3.0, result=result,
+                         progress=False)
+    assert facts["path"] == str(out) and out.exists()
+    assert facts["frames"] == math.floor(30.0 * FPS / 3.0) + 1 == 101
+    assert facts["backend"] == backend
+    assert list(tmp_path.iterdir()) == [out], "a temporary file was left behind"
+    meta = iio.immeta(out, plugin="FFMPEG")
+    assert meta["fps"] == pytest.approx(FPS)
+    frames = [f for f in iio.imiter(out, plugin="FFMPEG")]
+    assert len(frames) == facts["frames"]
+    assert frames[0].shape == (SIZE[1], SIZE[0], 3)
+
+
+def test_gif_output(backend, result, tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "clip.gif"
+    facts = render_video(result.scenario, out, size=(160, 90), fps=5, speed=6.0, result=result,
+                         progress=False)
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == facts["frames"] == 26
+    assert frames.shape[1:3] == (90, 160)
+
+
+@pytest.mark.parametrize("error", [RuntimeError("render failed"), KeyboardInterrupt()])
+def test_a_failing_render_leaves_no_file(backend, result, tmp_path, monkeypatch, error):
+    original = VideoRenderer.frame
+
+    def failing(self, k, out=None):
+        if k == 5:
+            raise error
+        return original(self, k, out)
+
+    monkeypatch.setattr(VideoRenderer, "frame", failing)
+    out = tmp_path / "clip.mp4"
+    with pytest.raises(type(error)):
+        render_video(result.scenario, out, size=SIZE, fps=FPS, result=result, progress=False)
+    assert not out.exists()
+    assert not list(tmp_path.iterdir()), "a temporary file was left behind"
+
+
+def test_unknown_camera_names_the_option(backend, result, tmp_path):
+    with pytest.raises(VideoOptionError, match="^camera: unknown camera 'nope'"):
+        render_video(result.scenario, tmp_path / "c.mp4", size=SIZE, camera="nope",
+                     result=result, progress=False)
+    assert not list(tmp_path.iterdir())
+
+
+def test_automatic_magnification_and_rotation_limit(backend, result):
+    with VideoRenderer(result, SIZE, fps=FPS, panel=False) as vr:
+        x = vr.magnify
+        assert vr.max_magnified_rotation <= render.MAX_AUTO_ROTATION
+    l = result.scenario.machine.l  # noqa: E741
+    d_max = max(
+        float(np.max(np.abs(v)))
+        for r in (result.mujoco, result.reference)
+        for v in render.deflections(r, result.scenario.machine).values()
+    )
+    # 1-2-5 rounding down: the largest deflection is drawn as 2-5 % of l (unless the rotation
+    # cap bit, which the assertion above covers).
+    assert x * d_max <= render.AUTO_MAGNIFY_FRACTION * l * (1 + 1e-9)
+    assert x * d_max >= 0.4 * render.AUTO_MAGNIFY_FRACTION * l or vr.max_magnified_rotation > 0.099
+    with pytest.raises(VideoOptionError, match="^magnify: "):
+        VideoRenderer(result, SIZE, fps=FPS, magnify=1e4 * x)
