@@ -56,11 +56,15 @@ def main() -> None:
     t_mj, out = best_of(lambda: sim.simulate(sc), args.repeat)
     n_steps = int(out["info"]["steps"])
     t_bare = min(bare_step_loop(sc, n_steps) for _ in range(args.repeat))
-    t_ref = {v: best_of(lambda v=v: reference.simulate(sc, variant=v), args.repeat)[0]
-             for v in reference.VARIANTS}
+    t_ref = {
+        v: best_of(lambda v=v: reference.simulate(sc, variant=v), args.repeat)[0]
+        for v in reference.VARIANTS
+    }
 
-    print(f"preset {sc.name}: t_end = {sc.simulation.t_end:g}, RK4 step {sc.timestep():g}, "
-          f"{n_steps} steps; versions {package_versions()}")
+    print(
+        f"preset {sc.name}: t_end = {sc.simulation.t_end:g}, RK4 step {sc.timestep():g}, "
+        f"{n_steps} steps; versions {package_versions()}"
+    )
     print(f"{'measure':<48}{'value':>12}")
     print(f"{'MuJoCo side, wall time [s]':<48}{t_mj:>12.3f}")
     print(f"{'bare mj_step loop, same steps [s]':<48}{t_bare:>12.3f}")

@@ -106,8 +106,10 @@ MUJOCO_RGB = (0.16, 0.42, 0.80)
 GHOST_DEPTH_FRACTION = 0.8
 #: The ghost's boxes are this much shorter and thinner (x, z) than the solid's [-].
 GHOST_SHRINK = 0.02
+#: Colour of the undeformed guideway line (RGB 0-1).
+GUIDEWAY_LINE_RGB = (0.80, 0.10, 0.10)
 #: Colour of the render-only backdrop wall (RGB 0-1).
-BACKDROP_RGB = (0.86, 0.88, 0.91)
+BACKDROP_RGB = (0.80, 0.83, 0.87)
 #: Prefix of the ghost's elements in the render-only model.
 GHOST_PREFIX = "ghost/"
 
@@ -330,11 +332,19 @@ def _studio(spec: Any, machine: Machine) -> None:
             g.rgba = [0.0, 0.0, 0.0, 0.0]
             g.material = ""
     mat = spec.add_material(name="video/backdrop", rgba=list(BACKDROP_RGB) + [1.0],
-                            emission=0.6, specular=0.0)
+                            emission=0.5, specular=0.0)
     spec.worldbody.add_geom(
         name="video/backdrop", type=mujoco.mjtGeom.mjGEOM_BOX, material=mat.name,
         size=[20.0 * machine.L, 0.01 * machine.L, 20.0 * machine.L],
         pos=[0.5 * machine.L, 0.6 * machine.L, 0.0], contype=0, conaffinity=0,
+    )
+    # The undeformed guideway line (z = 0 from D to the base's right end), world-fixed, just in
+    # front of the base: the base's magnified sag and tilt show against it.
+    spec.worldbody.add_geom(
+        name="video/guideway_line", type=mujoco.mjtGeom.mjGEOM_BOX,
+        rgba=list(GUIDEWAY_LINE_RGB) + [1.0],
+        size=[0.5 * machine.L, 0.0005 * machine.L, 0.0006 * machine.L],
+        pos=[0.5 * machine.L, -0.09 * machine.L, 0.0], contype=0, conaffinity=0,
     )
 
 
@@ -623,6 +633,9 @@ class VideoRenderer:
         self.renderer = OffscreenRenderer(m, w, self.view_height)
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        # Shadow maps triple llvmpipe's frame time (230 vs 70 ms at 1280x720) and add little
+        # to an edge-on view: off, for the 60 s budget of benchmarks/bench_video.py.
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self.backend = self.renderer.backend
 
     # ------------------------------------------------------------------ per frame
@@ -763,6 +776,7 @@ def _make_panel(vr: VideoRenderer, result: RunResult, reference: Response | None
         curves.append(Curve("reference", reference.time, reference.signals["h1"], GHOST_RGB,
                             dashed=True))
         legend.append(("reference (ghost)", GHOST_RGB, GHOST_ALPHA))
+    legend.append(("undeformed guideway", GUIDEWAY_LINE_RGB, 1.0))
     lines = [
         sc.name,
         f"deflections \u00d7 {_format_factor(vr.magnify)}, travel s true scale",

@@ -160,15 +160,19 @@ class Panel:
         sw = 22 * scale
         x_leg = 10 * scale
         for label, color, alpha in legend:
+            txt = fig.text(0, 0, label, ha="left", va="center", color=TEXT_COLOR,
+                           fontsize=12.0 * pt)
+            fig.canvas.draw()
+            text_w = txt.get_window_extent().width
+            if x_leg > 10 * scale and x_leg + sw + 5 * scale + text_w > left_w * width:
+                x_leg = 10 * scale  # wrap to the next legend row
+                y_leg -= 22 * scale
+            txt.set_position(((x_leg + sw + 5 * scale) / width, (y_leg - 6.5 * scale) / height))
             fig.patches.append(Rectangle((x_leg / width, (y_leg - 13 * scale) / height),
                                          sw / width, 13 * scale / height, transform=fig.transFigure,
                                          facecolor=color, alpha=alpha, edgecolor=TEXT_COLOR,
                                          linewidth=0.6))
-            txt = fig.text((x_leg + sw + 5 * scale) / width, (y_leg - 6.5 * scale) / height, label,
-                           ha="left", va="center", color=TEXT_COLOR, fontsize=12.0 * pt)
-            fig.canvas.draw()
-            bb = txt.get_window_extent()
-            x_leg = bb.x1 + 16 * scale
+            x_leg += sw + 5 * scale + text_w + 16 * scale
         # ---- plot
         ax = fig.add_axes((left_w + 0.045, 0.24, 1.0 - left_w - 0.06, 0.66))
         ax.set_facecolor("white")
@@ -228,4 +232,4 @@ class Panel:
 
 def format_time(t: float) -> str:
     """The time read-out, fixed width (8 characters)."""
-    return f"{t:8.2f}" if abs(t) < 1e5 else f"{t:8.1e}"
+    return (f"{t:.2f}" if abs(t) < 1e5 else f"{t:.1e}").ljust(8)

@@ -66,6 +66,8 @@ def unit_label(dimension: str, units: Units) -> str:
     """The unit label of a dimension in the scenario's units, e.g. ``length/time`` -> ``L/T``."""
     if dimension in ("rad", "-"):
         return dimension
+    if dimension in ("length", "time", "force", "mass"):
+        return getattr(units, dimension)
     out = dimension
     for name in ("length", "time", "force", "mass"):
         label = getattr(units, name)

@@ -429,7 +429,6 @@ class _Diagnostics:
         o["potential"][k] = d.energy[0]
         o["kinetic"][k] = d.energy[1]
         o["power_damping"][k] = float(d.qfrc_damper @ d.qvel)
-        o["power_spring"][k] = float(d.qfrc_spring @ d.qvel)
         o["power_friction"][k] = float(d.qfrc_applied @ d.qvel)
         o["power_thrust"][k] = float(d.qfrc_actuator @ d.qvel)
         self.buf[:] = 0.0
@@ -437,7 +436,6 @@ class _Diagnostics:
             m, d, e.cut_force, np.zeros(3), d.site_xpos[e.i_cut], e.i_table, self.buf
         )
         o["power_cutting"][k] = float(self.buf @ d.qvel)
-        o["power_gravity"][k] = float(-d.qfrc_gravcomp @ d.qvel) * 0.0 + _gravity_power(m, d)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return self.out
@@ -447,25 +445,10 @@ _DIAG_KEYS = (
     "potential",
     "kinetic",
     "power_damping",
-    "power_spring",
     "power_friction",
     "power_thrust",
     "power_cutting",
-    "power_gravity",
 )
-
-
-def _gravity_power(m: mujoco.MjModel, d: mujoco.MjData) -> float:
-    """Power of gravity on all bodies: sum m_i g . v_com_i."""
-    vel = np.zeros(6)
-    p = 0.0
-    for b in range(1, m.nbody):
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
-        # objectVelocity gives the body frame origin velocity; use the com via the Jacobian
-        jacp = np.zeros((3, m.nv))
-        mujoco.mj_jacBodyCom(m, d, jacp, None, b)
-        p += float(m.body_mass[b] * (m.opt.gravity @ (jacp @ d.qvel)))
-    return p
 
 
 # --------------------------------------------------------------------------------------------
@@ -672,11 +655,7 @@ def free_vibration(
         current = fd.paper_state()
         current["phi"] = fd.relative_rotation()
         current["phi_dot"] = fd.relative_rotation_rate()
-        rate_of = {"v": "v"}
-        values = {}
-        for key, off in initial.items():
-            base = current.get(key, 0.0) if key not in rate_of else current["v"]
-            values[key] = base + off
+        values = {key: current[key] + off for key, off in initial.items()}
         if "theta_M" in values and "theta_B" not in values:
             values["theta_B"] = current["theta_B"]
         fd.set_coordinates(**values)

@@ -80,8 +80,9 @@ def _paper(motion: str, extra: str = "", machine_edits: dict[str, str] | None = 
 
 UNLIKE = {
     "reverse": loads_scenario(
-        _paper('profile = "cycloidal"\ns_start = 0.7\ns_end = 0.2\nduration = 30.0\n')
-        .replace("t_end = 120.0", "t_end = 70.0"),
+        _paper('profile = "cycloidal"\ns_start = 0.7\ns_end = 0.2\nduration = 30.0\n').replace(
+            "t_end = 120.0", "t_end = 70.0"
+        ),
         name="reverse",
     ),
     "cutting": loads_scenario(

@@ -116,8 +116,16 @@ def test_run_writes_csv_summary_and_plot(tmp_path: Path) -> None:
 def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "feeddrive_mj.cli", "run", "--preset", "cycloidal-v0.01",
-         "--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "feeddrive_mj.cli",
+            "run",
+            "--preset",
+            "cycloidal-v0.01",
+            "--out",
+            str(out),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -135,8 +143,16 @@ def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None
 def test_reference_only_as_printed(tmp_path: Path) -> None:
     out = tmp_path / "ref"
     proc = feeddrive(
-        "run", "--preset", "cycloidal-v0.04", "--engine", "reference",
-        "--reference-variant", "as-printed", "--out", str(out), "--no-plot",
+        "run",
+        "--preset",
+        "cycloidal-v0.04",
+        "--engine",
+        "reference",
+        "--reference-variant",
+        "as-printed",
+        "--out",
+        str(out),
+        "--no-plot",
     )
     assert proc.returncode == 0, proc.stderr
     assert (out / "reference.csv").is_file() and not (out / "mujoco.csv").exists()

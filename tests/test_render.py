@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from feeddrive_mj import render
+from feeddrive_mj import render, render_backend
 from feeddrive_mj.presets import preset
 from feeddrive_mj.render import (
     RenderBackendError,
@@ -80,8 +80,8 @@ def test_probe_reports_a_failing_backend_in_one_line():
 
 
 def test_backend_error_names_the_packages(monkeypatch):
-    monkeypatch.setattr(render.render_backend, "_selected", None)
-    monkeypatch.setattr(render.render_backend, "_probe_cache", {"egl": "broken", "osmesa": "gone"})
+    monkeypatch.setattr(render_backend, "_selected", None)
+    monkeypatch.setattr(render_backend, "_probe_cache", {"egl": "broken", "osmesa": "gone"})
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
     with pytest.raises(RenderBackendError, match="libegl1.*libosmesa6") as info:
@@ -175,23 +175,31 @@ def test_table_is_where_the_simulation_says(backend, result):
     # Magnify so that h1 moves the table by about 4 % of l: many pixels, small rotations.
     magnify = 0.04 * result.scenario.machine.l / amp
     with VideoRenderer(result, SIZE, fps=FPS, magnify=magnify, ghost=False, panel=False) as vr:
-        errors, rows = [], []
+        assert len(vr.views) == 2
+        errors, tops = [], {0: [], 1: []}
         for k in np.linspace(0, vr.n_frames - 1, 7).astype(int):
-            view = vr.render_view(int(k))
-            expected = vr.world_to_pixel(_table_slab_corners(vr, int(k)))
-            mask = _blue_mask(view)
-            assert mask.sum() > 50, f"frame {k}: the table is not visible"
-            cols = np.nonzero(mask.any(axis=0))[0]
-            rows_hit = np.nonzero(mask.any(axis=1))[0]
-            # pixel i covers [i, i + 1): the silhouette spans [first, last + 1)
-            got = np.array([cols[0], cols[-1] + 1, rows_hit[0], rows_hit[-1] + 1], float)
-            want = np.array([expected[:, 0].min(), expected[:, 0].max(),
-                             expected[:, 1].min(), expected[:, 1].max()])
-            errors.append(np.abs(got - want))
-            rows.append(want[2])
-        err = np.max(errors)
+            image = vr.render_view(int(k))
+            corners = _table_slab_corners(vr, int(k))
+            for i, view in enumerate(vr.views):
+                x0, y0, w, h = view.rect
+                mask = np.zeros(image.shape[:2], bool)
+                mask[y0 : y0 + h, x0 : x0 + w] = _blue_mask(image[y0 : y0 + h, x0 : x0 + w])
+                assert mask.sum() > 30, f"frame {k}, view {view.name}: the table is not visible"
+                cols = np.nonzero(mask.any(axis=0))[0]
+                rows = np.nonzero(mask.any(axis=1))[0]
+                # pixel i covers [i, i + 1): the silhouette spans [first, last + 1)
+                got = np.array([cols[0], cols[-1] + 1, rows[0], rows[-1] + 1], float)
+                px = vr.world_to_pixel(corners, view=i)
+                want = np.array([px[:, 0].min(), px[:, 0].max(), px[:, 1].min(), px[:, 1].max()])
+                # the close-up crops the table at the view's edges only if it were too wide
+                inside = (want[:2] > x0 + 1) & (want[:2] < x0 + w - 1)
+                err = np.abs(got - want)
+                errors.append(np.where(np.r_[inside, True, True], err, 0.0))
+                tops[i].append(want[2])
+        err = float(np.max(errors))
         assert err <= POSITION_TOL_PX, f"table silhouette off by {err:.2f} px: {np.round(errors, 2)}"
-        assert np.ptp(rows) > MIN_H1_SPREAD_PX, "h1 hardly moves the table: the check is weak"
+        spread = np.ptp(tops[1])
+        assert spread > MIN_H1_SPREAD_PX, f"h1 moves the table by {spread:.1f} px only"
 
 
 def _green_pixels(img: np.ndarray) -> int:
@@ -202,7 +210,7 @@ def _green_pixels(img: np.ndarray) -> int:
 
 def test_ghost_shows_where_the_engines_differ_and_hides_where_they_agree(backend, result):
     l = result.scenario.machine.l  # noqa: E741 - the paper's symbol
-    magnify = 1.0e4
+    magnify = 1.0e3
     # Same response for both engines: the ghost lies inside the solid.
     same = _offset_reference(result, 0.0)
     # The reference lifted by 10 % of l (after magnification), h1 < 0 is away from the base.
@@ -218,7 +226,7 @@ def test_ghost_shows_where_the_engines_differ_and_hides_where_they_agree(backend
 
 
 def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
-    import imageio.v3 as iio
+    import imageio.v2
 
     out = tmp_path / "clip.mp4"
     facts = render_video(result.scenario, out, size=SIZE, fps=FPS, speed=3.0, result=result,
@@ -227,11 +235,20 @@ def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     assert facts["frames"] == math.floor(30.0 * FPS / 3.0) + 1 == 101
     assert facts["backend"] == backend
     assert list(tmp_path.iterdir()) == [out], "a temporary file was left behind"
-    meta = iio.immeta(out, plugin="FFMPEG")
+    reader = imageio.v2.get_reader(out, format="FFMPEG")
+    try:
+        meta = reader.get_meta_data()
+        frames = [np.asarray(f) for f in reader]
+    finally:
+        reader.close()
+    assert meta["codec"] == "h264"
     assert meta["fps"] == pytest.approx(FPS)
-    frames = [f for f in iio.imiter(out, plugin="FFMPEG")]
     assert len(frames) == facts["frames"]
     assert frames[0].shape == (SIZE[1], SIZE[0], 3)
+    # H.264 is lossy: the decoded first frame matches the rendered one to within a few levels.
+    with VideoRenderer(result, SIZE, fps=FPS, speed=3.0) as vr:
+        first = vr.frame(0).astype(float)
+    assert np.mean(np.abs(frames[0] - first)) < 4.0
 
 
 def test_gif_output(backend, result, tmp_path):

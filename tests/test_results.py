@@ -1,0 +1,105 @@
+"""Result objects and metrics: CSV round trip, summary contents, atomic output, pickling.
+
+Uses synthetic engine outputs with known peaks, so the metrics are checked against closed-form
+values independently of the engines.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from feeddrive_mj.compare import agreement, nrmse, peaks, summarize
+from feeddrive_mj.presets import preset
+from feeddrive_mj.provenance import AtomicPath, atomic_write_text
+from feeddrive_mj.results import EQUILIBRIUM_KEYS, SIGNALS, Response, RunResult
+
+SC = preset("cycloidal-v0.04")  # T = 20, t_end = 60
+
+
+def synthetic(scale: float = 1.0, offset: float = 0.0) -> dict:
+    """An engine output: h1 = eq + A sin(t) with A = 1e-6 * scale, other signals simple."""
+    t = SC.times()
+    s, v, a = SC.program().evaluate(t)
+    sig = {k: np.zeros_like(t) for k in SIGNALS}
+    sig.update(s=s, v=v, a=a)
+    sig["h1"] = 2e-8 + scale * 1e-6 * np.sin(t) + offset
+    sig["h3"] = 5e-7 + 1e-7 * np.cos(0.5 * t)
+    eq = dict.fromkeys(EQUILIBRIUM_KEYS, 0.0)
+    eq.update(h1=2e-8, h3=5e-7)
+    return {"t": t, "signals": sig, "equilibrium_start": eq, "equilibrium_end": eq, "info": {}}
+
+
+def test_csv_round_trip_is_exact(tmp_path) -> None:
+    resp = Response.from_engine("mujoco", synthetic(), SC.units)
+    path = resp.to_csv(tmp_path / "x.csv")
+    back = Response.from_csv(path, "mujoco")
+    assert np.array_equal(back.time, resp.time)
+    for k in SIGNALS:
+        assert np.array_equal(back.signals[k], resp.signals[k]), f"{k} does not round-trip"
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[:10] == ["t", "s", "v", "a", "h1", "h3", "h5", "theta_M", "theta_B", "f_P"]
+
+
+def test_peaks_are_measured_from_the_equilibrium() -> None:
+    resp = Response.from_engine("mujoco", synthetic(), SC.units)
+    p = peaks(resp, SC)
+    # |h1 - h1_eq| = 1e-6 |sin t|: the grid (step 0.005) hits the maximum within
+    # 1 - cos(0.0025) ~ 3e-6 relative
+    for w in ("motion", "after_stop_10", "after_stop"):
+        assert p["h1"][w]["peak"] == pytest.approx(1e-6, rel=4e-6)
+    assert p["s"]["motion"]["peak"] == pytest.approx(0.4, rel=1e-12)
+    assert p["v"]["motion"]["peak"] == pytest.approx(0.04, rel=1e-6)
+    assert p["h1"]["after_stop_10"]["t"] > SC.motion.T
+
+
+def test_nrmse_and_peak_error_closed_form() -> None:
+    ref = Response.from_engine("reference:corrected", synthetic(), SC.units)
+    x = Response.from_engine("mujoco", synthetic(scale=1.001), SC.units)
+    agree = agreement(x, ref, SC)
+    # h1 differs by 1e-9 sin t; the reference deviates from h1(0) by 1e-6 sin t:
+    # NRMSE = 1e-3 exactly (same shape), and every peak differs by 0.1 %
+    assert agree["h1"]["nrmse"] == pytest.approx(1e-3, rel=1e-9)
+    for w, err in agree["h1"]["peak_error"].items():
+        assert err == pytest.approx(1e-3, rel=1e-6), w
+    assert agree["h5"]["nrmse"] is None  # the reference does not move
+    assert nrmse(np.ones(3), np.ones(3)) is None
+    # difference [0, 1] and reference deviation [0, 1] have the same RMS
+    assert math.isclose(nrmse(np.array([0.0, 2.0]), np.array([0.0, 1.0])), 1.0)
+
+
+def test_summary_contents_and_json(tmp_path) -> None:
+    res = RunResult(
+        SC,
+        {
+            "reference:corrected": Response.from_engine(
+                "reference:corrected", synthetic(), SC.units
+            ),
+            "mujoco": Response.from_engine("mujoco", synthetic(), SC.units),
+        },
+    )
+    summary = summarize(res)
+    assert summary["parameters"] == SC.to_dict()
+    assert "mujoco" in summary["provenance"]["package_versions"]
+    assert summary["agreement"]["mujoco vs reference:corrected"]["h1"]["nrmse"] == 0.0
+    assert summary["tracking_error"]["max_abs"] == 0.0
+    written = res.write(tmp_path, plot=False)
+    assert set(written) == {"reference.csv", "mujoco.csv", "summary.json", "scenario.toml"}
+    assert json.loads((tmp_path / "summary.json").read_text())["scenario"] == SC.name
+    assert pickle.loads(pickle.dumps(res)).scenario == SC
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path) -> None:
+    target = tmp_path / "f.png"
+    with pytest.raises(RuntimeError):
+        with AtomicPath(target) as tmp:
+            tmp.write_bytes(b"partial")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    atomic_write_text(tmp_path / "ok.txt", "done")
+    assert [p.name for p in tmp_path.iterdir()] == ["ok.txt"]
+    assert (tmp_path / "ok.txt").stat().st_mode & 0o044, "written file is not world-readable"
