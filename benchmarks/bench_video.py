@@ -2,7 +2,9 @@
 
 Budget (issue 4): at most 60 s on a 2-core CPU machine (Mesa llvmpipe through EGL). The figure
 is also reported as a ratio to rendering the same 300 frames *bare* (no ghost, no panel, no
-encoding) in the same run, so it can be compared across machines. A timing script, not a test:
+encoding; the 3D views then fill the whole 1280x720 frame) in the same run, so it can be
+compared across machines. A second bare row renders only the 3D area of the full frame
+(1280x520), which is what the full frame actually draws with OpenGL. A timing script, not a test:
 it prints a table and asserts nothing.
 
     .venv/bin/python benchmarks/bench_video.py [--preset NAME] [--out FILE.mp4]
@@ -18,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from feeddrive_mj.render import VideoRenderer, select_backend
+from feeddrive_mj.render import PANEL_FRACTION, VideoRenderer, select_backend
 from feeddrive_mj.render_encode import VideoWriter
 from feeddrive_mj.runner import run
 
@@ -28,14 +30,16 @@ FRAMES = 300  # 10 s of video
 BUDGET_S = 60.0
 
 
-def _render(result, *, ghost: bool, panel: bool, out: Path | None) -> tuple[float, float]:
+def _render(
+    result, *, ghost: bool, panel: bool, out: Path | None, size: tuple[int, int] = SIZE
+) -> tuple[float, float]:
     """Wall time of setting up and of rendering (and encoding, if ``out``) FRAMES frames [s]."""
     t0 = time.perf_counter()
     speed = float(result.mujoco.time[-1]) / (FRAMES / FPS)  # the run fills the 300 frames
-    with VideoRenderer(result, SIZE, fps=FPS, speed=speed, ghost=ghost, panel=panel) as vr:
+    with VideoRenderer(result, size, fps=FPS, speed=speed, ghost=ghost, panel=panel) as vr:
         setup = time.perf_counter() - t0
         n = min(FRAMES, vr.n_frames)
-        buf = np.empty((SIZE[1], SIZE[0], 3), np.uint8)
+        buf = np.empty((size[1], size[0], 3), np.uint8)
         t1 = time.perf_counter()
         if out is None:
             for k in range(n):
@@ -62,23 +66,32 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out or Path(tmp) / "bench.mp4"
         rows = []
         s_bare, r_bare = _render(result, ghost=False, panel=False, out=None)
-        rows.append(("bare render (no ghost, no panel)", s_bare, r_bare))
+        rows.append(("bare render 1280x720 (no ghost/panel)", s_bare, r_bare))
+        view_h = SIZE[1] - 2 * round(SIZE[1] * PANEL_FRACTION / 2)
+        s_b2, r_b2 = _render(result, ghost=False, panel=False, out=None, size=(SIZE[0], view_h))
+        rows.append((f"bare render {SIZE[0]}x{view_h} (3D area only)", s_b2, r_b2))
         s_full, r_full = _render(result, ghost=True, panel=True, out=None)
         rows.append(("full frames, not encoded", s_full, r_full))
         s_enc, r_enc = _render(result, ghost=True, panel=True, out=out)
         rows.append(("full frames + H.264 encoding", s_enc, r_enc))
         size_mb = out.stat().st_size / 1e6
 
-    print(f"backend {backend}, preset {args.preset} (run both engines: {t_run:.1f} s), "
-          f"{FRAMES} frames {SIZE[0]}x{SIZE[1]} @ {FPS} fps, video {size_mb:.1f} MB")
-    print(f"{'case':<36} {'setup [s]':>10} {'frames [s]':>11} {'ms/frame':>9} {'ratio':>7}")
+    print(
+        f"backend {backend}, preset {args.preset} (run both engines: {t_run:.1f} s), "
+        f"{FRAMES} frames {SIZE[0]}x{SIZE[1]} @ {FPS} fps, video {size_mb:.1f} MB"
+    )
+    print(f"{'case':<40} {'setup [s]':>10} {'frames [s]':>11} {'ms/frame':>9} {'ratio':>7}")
     for name, setup, frames in rows:
-        print(f"{name:<36} {setup:>10.2f} {frames:>11.2f} {1000 * frames / FRAMES:>9.1f} "
-              f"{frames / r_bare:>7.2f}")
+        print(
+            f"{name:<40} {setup:>10.2f} {frames:>11.2f} {1000 * frames / FRAMES:>9.1f} "
+            f"{frames / r_bare:>7.2f}"
+        )
     total = s_enc + r_enc
     verdict = "within" if total <= BUDGET_S else "OVER"
-    print(f"rendered and encoded in {total:.1f} s (setup included): {verdict} the "
-          f"{BUDGET_S:.0f} s budget; {total / r_bare:.2f} x the bare render")
+    print(
+        f"rendered and encoded in {total:.1f} s (setup included): {verdict} the "
+        f"{BUDGET_S:.0f} s budget; {total / r_bare:.2f} x the bare render"
+    )
     return 0
 
 

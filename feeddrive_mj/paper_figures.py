@@ -135,7 +135,7 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Fig. 12",
         "table displacement h1 after the stop, three types",
         _TYPES,
-        (("h1", "after"),),
+        (("h1", "after"), ("h1", "after-envelope")),
     ),
     FigureSpec(
         "fig13",
@@ -179,7 +179,10 @@ def peak_envelope(
     """Largest ``x`` per time bucket of length ``bucket``, at the bucket centres (drawing only)."""
     k = np.floor((t - t[0]) / bucket).astype(int)
     starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
-    return t[0] + (k[starts] + 0.5) * bucket, np.maximum.reduceat(x, starts)
+    tc, peak = t[0] + (k[starts] + 0.5) * bucket, np.maximum.reduceat(x, starts)
+    full = t[-1] - (t[0] + k[starts] * bucket) >= bucket * (1 - 1e-9)  # drop a partial last bucket
+    full[:-1] = True
+    return tc[full], peak[full]
 
 
 def _window(resp: Response, T: float, window: str) -> tuple[np.ndarray, np.ndarray]:
@@ -282,10 +285,10 @@ def write_figures(
     for spec in specs:
         fig = draw(spec, results)
         files = []
-        for fmt in formats:
+        for i, fmt in enumerate(formats):
             path = out / f"{spec.name}.{fmt}"
-            # save_figure closes the figure; a closed Agg figure still saves (next format).
-            files.append(save_figure(fig, path, meta).name)
+            last = i == len(formats) - 1
+            files.append(save_figure(fig, path, meta, close=last).name)
         written.append(
             {
                 "name": spec.name,

@@ -70,8 +70,10 @@ def plot_responses(
     return fig
 
 
-def save_figure(fig, path: str | Path, metadata: dict[str, str] | None = None) -> Path:
-    """Save atomically (temporary name, then rename) and close the figure."""
+def save_figure(
+    fig, path: str | Path, metadata: dict[str, str] | None = None, close: bool = True
+) -> Path:
+    """Save atomically (temporary name, then rename); close the figure unless ``close=False``."""
     from feeddrive_mj.provenance import AtomicPath
 
     path = Path(path)
@@ -81,7 +83,8 @@ def save_figure(fig, path: str | Path, metadata: dict[str, str] | None = None) -
         meta = {"Description": meta.get("Description", "")} if meta else None
     with AtomicPath(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
-    plt.close(fig)
+    if close:
+        plt.close(fig)
     return path
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import os
 import platform
 import subprocess
@@ -28,6 +29,7 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
 def git_revision() -> str:
     """The source tree's git revision (with ``-dirty`` for local changes), or ``unknown``."""
     try:

@@ -28,7 +28,6 @@ import os
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -132,19 +131,21 @@ def parse_size(size: str | Sequence[int]) -> tuple[int, int]:
         try:
             w, h = (int(p) for p in parts)
         except ValueError:
-            raise VideoOptionError(f"size: must be WxH in pixels, e.g. 1280x720, got {size!r}") from None
+            raise VideoOptionError(
+                f"size: must be WxH in pixels, e.g. 1280x720, got {size!r}"
+            ) from None
     else:
         try:
             w, h = (int(v) for v in size)
         except (TypeError, ValueError):
-            raise VideoOptionError(f"size: must be (width, height) in pixels, got {size!r}") from None
+            raise VideoOptionError(
+                f"size: must be (width, height) in pixels, got {size!r}"
+            ) from None
         if (w, h) != tuple(size):
             raise VideoOptionError(f"size: must be whole pixels, got {size!r}")
     (wmin, wmax), (hmin, hmax) = SIZE_RANGE
     if not (wmin <= w <= wmax and hmin <= h <= hmax):
-        raise VideoOptionError(
-            f"size: must lie within {wmin}x{hmin} .. {wmax}x{hmax}, got {w}x{h}"
-        )
+        raise VideoOptionError(f"size: must lie within {wmin}x{hmin} .. {wmax}x{hmax}, got {w}x{h}")
     if w % 2 or h % 2:
         raise VideoOptionError(f"size: width and height must be even (H.264 yuv420p), got {w}x{h}")
     return w, h
@@ -153,16 +154,24 @@ def parse_size(size: str | Sequence[int]) -> tuple[int, int]:
 def _check_positive(name: str, value: Any, allow_none: bool = True) -> float | None:
     if value is None and allow_none:
         return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) \
-            or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
         raise VideoOptionError(f"{name}: must be a finite number > 0, got {value!r}")
     return float(value)
 
 
 def _check_fps(fps: Any) -> int:
     lo, hi = FPS_RANGE
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or fps != int(fps) \
-            or not lo <= fps <= hi:
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float)
+        or fps != int(fps)
+        or not lo <= fps <= hi
+    ):
         raise VideoOptionError(f"fps: must be a whole number in {lo}..{hi}, got {fps!r}")
     return int(fps)
 
@@ -314,8 +323,11 @@ def _shrink_depth(geom: Any) -> None:
 
     size = list(geom.size)
     if geom.type == mujoco.mjtGeom.mjGEOM_BOX:
-        size = [size[0] * (1 - GHOST_SHRINK), size[1] * GHOST_DEPTH_FRACTION,
-                size[2] * (1 - GHOST_SHRINK)]
+        size = [
+            size[0] * (1 - GHOST_SHRINK),
+            size[1] * GHOST_DEPTH_FRACTION,
+            size[2] * (1 - GHOST_SHRINK),
+        ]
     geom.size = size
 
 
@@ -331,20 +343,28 @@ def _studio(spec: Any, machine: Machine) -> None:
         if g.type == mujoco.mjtGeom.mjGEOM_PLANE:
             g.rgba = [0.0, 0.0, 0.0, 0.0]
             g.material = ""
-    mat = spec.add_material(name="video/backdrop", rgba=list(BACKDROP_RGB) + [1.0],
-                            emission=0.5, specular=0.0)
+    mat = spec.add_material(
+        name="video/backdrop", rgba=list(BACKDROP_RGB) + [1.0], emission=0.5, specular=0.0
+    )
     spec.worldbody.add_geom(
-        name="video/backdrop", type=mujoco.mjtGeom.mjGEOM_BOX, material=mat.name,
+        name="video/backdrop",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        material=mat.name,
         size=[20.0 * machine.L, 0.01 * machine.L, 20.0 * machine.L],
-        pos=[0.5 * machine.L, 0.6 * machine.L, 0.0], contype=0, conaffinity=0,
+        pos=[0.5 * machine.L, 0.6 * machine.L, 0.0],
+        contype=0,
+        conaffinity=0,
     )
     # The undeformed guideway line (z = 0 from D to the base's right end), world-fixed, just in
     # front of the base: the base's magnified sag and tilt show against it.
     spec.worldbody.add_geom(
-        name="video/guideway_line", type=mujoco.mjtGeom.mjGEOM_BOX,
+        name="video/guideway_line",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
         rgba=list(GUIDEWAY_LINE_RGB) + [1.0],
         size=[0.5 * machine.L, 0.0005 * machine.L, 0.0006 * machine.L],
-        pos=[0.5 * machine.L, -0.09 * machine.L, 0.0], contype=0, conaffinity=0,
+        pos=[0.5 * machine.L, -0.09 * machine.L, 0.0],
+        contype=0,
+        conaffinity=0,
     )
 
 
@@ -357,7 +377,9 @@ class RenderModel:
     ghost: dict[str, int] | None
 
 
-def build_render_model(machine: Machine, size: tuple[int, int], *, ghost: bool = True) -> RenderModel:
+def build_render_model(
+    machine: Machine, size: tuple[int, int], *, ghost: bool = True
+) -> RenderModel:
     """Compile models/scene.xml for rendering: the machine, its ghost copy and the video cameras.
 
     Render-only changes to the spec copy: the ghost (:func:`_make_ghost`), two orthographic
@@ -381,8 +403,9 @@ def build_render_model(machine: Machine, size: tuple[int, int], *, ghost: bool =
         _make_ghost(spec)
     _studio(spec, machine)
     for name in VIEW_CAMERAS:
-        spec.worldbody.add_camera(name=name, proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
-                                  fovy=1.0)
+        spec.worldbody.add_camera(
+            name=name, proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC, fovy=1.0
+        )
     spec.visual.global_.offwidth = max(int(spec.visual.global_.offwidth), size[0])
     spec.visual.global_.offheight = max(int(spec.visual.global_.offheight), size[1])
     spec.visual.quality.shadowsize = SHADOW_SIZE
@@ -513,10 +536,16 @@ def _layout_views(vr: VideoRenderer, camera: str | None) -> list[View]:
             )
         return [View(camera, "", (0, 0, w, h), names.index(camera))]
     h_top = 2 * int(round(h * MACHINE_VIEW_FRACTION / 2))
-    machine_view = View(VIEW_CAMERAS[0], "whole machine", (0, 0, w, h_top),
-                        names.index(VIEW_CAMERAS[0]))
-    close_view = View(VIEW_CAMERAS[1], "close-up of the table (follows s)",
-                      (0, h_top, w, h - h_top), names.index(VIEW_CAMERAS[1]), follow=True)
+    machine_view = View(
+        VIEW_CAMERAS[0], "whole machine", (0, 0, w, h_top), names.index(VIEW_CAMERAS[0])
+    )
+    close_view = View(
+        VIEW_CAMERAS[1],
+        "close-up of the table (follows s)",
+        (0, h_top, w, h - h_top),
+        names.index(VIEW_CAMERAS[1]),
+        follow=True,
+    )
     mc = vr.scenario.machine
     # Bounding box over the whole travel, before magnification (deflections add < 10 % of l).
     q0 = np.zeros(m.nq)
@@ -529,8 +558,13 @@ def _layout_views(vr: VideoRenderer, camera: str | None) -> list[View]:
     centre = box.mean(axis=0)
     dist = 2.0 * mc.L + (centre[1] - box[0, 1])  # orthographic: any distance in front
     for view, cx, cz, width, height in (
-        (machine_view, centre[0], centre[2], (box[1, 0] - box[0, 0]) * 1.04,
-         (box[1, 2] - box[0, 2]) * 1.25),
+        (
+            machine_view,
+            centre[0],
+            centre[2],
+            (box[1, 0] - box[0, 0]) * 1.04,
+            (box[1, 2] - box[0, 2]) * 1.25,
+        ),
         (close_view, 0.0, 0.0, CLOSEUP_WIDTH_FRACTION * mc.l, 6.0 * AUTO_MAGNIFY_FRACTION * mc.l),
     ):
         aspect = view.rect[2] / view.rect[3]
@@ -616,8 +650,7 @@ class VideoRenderer:
         self.panel_height = 2 * int(round(h * PANEL_FRACTION / 2)) if panel else 0
         self.view_height = h - self.panel_height
 
-        self.rm = build_render_model(sc.machine, (w, self.view_height),
-                                     ghost=reference is not None)
+        self.rm = build_render_model(sc.machine, (w, self.view_height), ghost=reference is not None)
         m = self.rm.model
         self.data = mujoco.MjData(m)
         self.solid_q = joint_values(result.mujoco, self.times, self.magnify)
@@ -738,8 +771,16 @@ class _Label:
         fig = Figure(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
         fig.patch.set_alpha(0.0)
         FigureCanvasAgg(fig)
-        fig.text(0.5 * px / w_px, 0.5, text, ha="left", va="center", fontsize=px * 72 / dpi,
-                 color="white", bbox=dict(boxstyle="round,pad=0.25", fc=(0, 0, 0, 0.45), lw=0))
+        fig.text(
+            0.5 * px / w_px,
+            0.5,
+            text,
+            ha="left",
+            va="center",
+            fontsize=px * 72 / dpi,
+            color="white",
+            bbox=dict(boxstyle="round,pad=0.25", fc=(0, 0, 0, 0.45), lw=0),
+        )
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.float32) / 255.0
         x, y, w, h = rect
@@ -773,8 +814,9 @@ def _make_panel(vr: VideoRenderer, result: RunResult, reference: Response | None
     curves = [Curve("MuJoCo", mj.time, mj.signals["h1"], MUJOCO_RGB)]
     legend = [("MuJoCo (solid)", MUJOCO_RGB, 1.0)]
     if reference is not None:
-        curves.append(Curve("reference", reference.time, reference.signals["h1"], GHOST_RGB,
-                            dashed=True))
+        curves.append(
+            Curve("reference", reference.time, reference.signals["h1"], GHOST_RGB, dashed=True)
+        )
         legend.append(("reference (ghost)", GHOST_RGB, GHOST_ALPHA))
     legend.append(("undeformed guideway", GUIDEWAY_LINE_RGB, 1.0))
     lines = [
@@ -783,8 +825,15 @@ def _make_panel(vr: VideoRenderer, result: RunResult, reference: Response | None
         f"playback: {vr.speed:g} {sc.units.time} per second",
     ]
     return Panel(
-        vr.size[0], vr.panel_height, curves, float(mj.time[-1]), lines, legend,
-        t_unit=sc.units.time, y_label=mj.label("h1"), t_travel=sc.motion.T,
+        vr.size[0],
+        vr.panel_height,
+        curves,
+        float(mj.time[-1]),
+        lines,
+        legend,
+        t_unit=sc.units.time,
+        y_label=mj.label("h1"),
+        t_travel=sc.motion.T,
     )
 
 
@@ -861,8 +910,14 @@ def render_video(
 
         result = run(scenario, engine="both")
     with VideoRenderer(result, wh, magnify=magnify, fps=fps_i, speed=speed, camera=camera) as vr:
-        bar = tqdm(total=vr.n_frames, desc=f"video {path.name}", unit="frame", file=sys.stderr,
-                   disable=not progress, dynamic_ncols=True)
+        bar = tqdm(
+            total=vr.n_frames,
+            desc=f"video {path.name}",
+            unit="frame",
+            file=sys.stderr,
+            disable=not progress,
+            dynamic_ncols=True,
+        )
         try:
             with VideoWriter(path, wh, fps_i) as writer:
                 for frame in vr.frames():
@@ -885,4 +940,3 @@ def render_video(
             "max_magnified_rotation": vr.max_magnified_rotation,
             "ghost": vr.rm.ghost is not None,
         }
-

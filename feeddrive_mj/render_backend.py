@@ -235,8 +235,7 @@ class OffscreenRenderer:
             raise
         except Exception as exc:
             raise RenderBackendError(
-                f"cannot create a {backend} OpenGL context ({exc}); "
-                f"install {INSTALL_HINT[backend]}"
+                f"cannot create a {backend} OpenGL context ({exc}); install {INSTALL_HINT[backend]}"
             ) from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._con)
         self.scene = mujoco.MjvScene(model, maxgeom=max_geom)
@@ -249,7 +248,12 @@ class OffscreenRenderer:
         import mujoco
 
         mujoco.mjv_updateScene(
-            self.model, data, self.option, None, camera, mujoco.mjtCatBit.mjCAT_ALL.value,
+            self.model,
+            data,
+            self.option,
+            None,
+            camera,
+            mujoco.mjtCatBit.mjCAT_ALL.value,
             self.scene,
         )
 

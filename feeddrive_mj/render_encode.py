@@ -43,9 +43,7 @@ def check_output_path(out: str | os.PathLike[str]) -> Path:
     """Validate the output path: a .mp4 or .gif file in an existing directory."""
     path = Path(out)
     if path.suffix.lower() not in FORMATS:
-        raise VideoOptionError(
-            f"out: must end in {' or '.join(FORMATS)}, got {str(path)!r}"
-        )
+        raise VideoOptionError(f"out: must end in {' or '.join(FORMATS)}, got {str(path)!r}")
     if path.is_dir():
         raise VideoOptionError(f"out: {str(path)!r} is a directory")
     if not path.parent.exists():
@@ -65,19 +63,46 @@ def ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
     w, h = size
     rate = str(Fraction(fps).limit_denominator(1001))
     cmd = [
-        imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-y", "-loglevel", "error",
-        "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", rate, "-i", "-", "-an",
+        imageio_ffmpeg.get_ffmpeg_exe(),
+        "-nostdin",
+        "-y",
+        "-loglevel",
+        "error",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{w}x{h}",
+        "-r",
+        rate,
+        "-i",
+        "-",
+        "-an",
     ]
     if path.suffix.lower() == ".gif":
         cmd += [
             "-filter_complex",
             "[0:v]split[a][b];[a]palettegen=stats_mode=single[p];[b][p]paletteuse=new=1",
-            "-loop", "0", "-f", "gif",
+            "-loop",
+            "0",
+            "-f",
+            "gif",
         ]
     else:
         cmd += [
-            "-c:v", "libx264", "-preset", X264_PRESET, "-crf", str(X264_CRF),
-            "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4",
+            "-c:v",
+            "libx264",
+            "-preset",
+            X264_PRESET,
+            "-crf",
+            str(X264_CRF),
+            "-pix_fmt",
+            "yuv420p",
+            "-movflags",
+            "+faststart",
+            "-f",
+            "mp4",
         ]
     return [*cmd, str(path)]
 
@@ -122,13 +147,16 @@ class VideoWriter:
         """Append one (height, width, 3) uint8 RGB frame."""
         w, h = self.size
         if frame.shape != (h, w, 3) or frame.dtype != np.uint8:
-            raise ValueError(f"frame: expected ({h}, {w}, 3) uint8, got {frame.shape} {frame.dtype}")
+            raise ValueError(
+                f"frame: expected ({h}, {w}, 3) uint8, got {frame.shape} {frame.dtype}"
+            )
         assert self._proc is not None and self._proc.stdin is not None
         try:
             self._proc.stdin.write(np.ascontiguousarray(frame).data)
         except (BrokenPipeError, OSError):
-            raise EncoderError(f"ffmpeg stopped while writing frame {self.frames}: "
-                               f"{self._error_text()}") from None
+            raise EncoderError(
+                f"ffmpeg stopped while writing frame {self.frames}: {self._error_text()}"
+            ) from None
         self.frames += 1
 
     def _error_text(self) -> str:

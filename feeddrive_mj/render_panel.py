@@ -76,8 +76,16 @@ class GlyphAtlas:
         self.width = int(np.ceil(size_px * 0.62))  # DejaVu Sans Mono advance is 0.602 em
         fig = Figure(figsize=(self.width / dpi, self.height / dpi), dpi=dpi, facecolor=background)
         FigureCanvasAgg(fig)
-        text = fig.text(0.5, 0.27, "0", ha="center", va="baseline", color=color,
-                        family="DejaVu Sans Mono", fontsize=size_px * 72.0 / dpi)
+        text = fig.text(
+            0.5,
+            0.27,
+            "0",
+            ha="center",
+            va="baseline",
+            color=color,
+            family="DejaVu Sans Mono",
+            fontsize=size_px * 72.0 / dpi,
+        )
         self.glyphs: dict[str, np.ndarray] = {}
         for ch in TIME_CHARS:
             text.set_text(ch)
@@ -141,37 +149,69 @@ class Panel:
         line_px = 21.0 * scale
         y_px = height - 12.0 * scale
         for i, line in enumerate(lines):
-            fig.text(10 * scale / width, (y_px - i * line_px) / height, line,
-                     ha="left", va="top", color=TEXT_COLOR, fontsize=(15 if i == 0 else 12.5) * pt,
-                     fontweight="bold" if i == 0 else "normal")
+            fig.text(
+                10 * scale / width,
+                (y_px - i * line_px) / height,
+                line,
+                ha="left",
+                va="top",
+                color=TEXT_COLOR,
+                fontsize=(15 if i == 0 else 12.5) * pt,
+                fontweight="bold" if i == 0 else "normal",
+            )
         # time read-out placeholder: "t = " drawn here, the digits per frame
         y_time = y_px - len(lines) * line_px - 4 * scale
         time_size = 15.0 * scale
-        fig.text(10 * scale / width, y_time / height, "t =", ha="left", va="top",
-                 color=TEXT_COLOR, family="DejaVu Sans Mono", fontsize=time_size * 72.0 / dpi)
+        fig.text(
+            10 * scale / width,
+            y_time / height,
+            "t =",
+            ha="left",
+            va="top",
+            color=TEXT_COLOR,
+            family="DejaVu Sans Mono",
+            fontsize=time_size * 72.0 / dpi,
+        )
         self.glyphs = GlyphAtlas(time_size)
-        self.time_xy = (int(round(10 * scale + 4.2 * self.glyphs.width)),
-                        int(round(height - y_time - 0.2 * time_size)))
-        fig.text((10 * scale + 4.2 * self.glyphs.width + 9.5 * self.glyphs.width) / width,
-                 y_time / height, t_unit, ha="left", va="top", color=TEXT_COLOR,
-                 fontsize=12.5 * pt)
+        self.time_xy = (
+            int(round(10 * scale + 4.2 * self.glyphs.width)),
+            int(round(height - y_time - 0.2 * time_size)),
+        )
+        fig.text(
+            (10 * scale + 4.2 * self.glyphs.width + 9.5 * self.glyphs.width) / width,
+            y_time / height,
+            t_unit,
+            ha="left",
+            va="top",
+            color=TEXT_COLOR,
+            fontsize=12.5 * pt,
+        )
         # legend swatches
         y_leg = y_time - 30 * scale
         sw = 22 * scale
         x_leg = 10 * scale
         for label, color, alpha in legend:
-            txt = fig.text(0, 0, label, ha="left", va="center", color=TEXT_COLOR,
-                           fontsize=12.0 * pt)
+            txt = fig.text(
+                0, 0, label, ha="left", va="center", color=TEXT_COLOR, fontsize=12.0 * pt
+            )
             fig.canvas.draw()
             text_w = txt.get_window_extent().width
             if x_leg > 10 * scale and x_leg + sw + 5 * scale + text_w > left_w * width:
                 x_leg = 10 * scale  # wrap to the next legend row
                 y_leg -= 22 * scale
             txt.set_position(((x_leg + sw + 5 * scale) / width, (y_leg - 6.5 * scale) / height))
-            fig.patches.append(Rectangle((x_leg / width, (y_leg - 13 * scale) / height),
-                                         sw / width, 13 * scale / height, transform=fig.transFigure,
-                                         facecolor=color, alpha=alpha, edgecolor=TEXT_COLOR,
-                                         linewidth=0.6))
+            fig.patches.append(
+                Rectangle(
+                    (x_leg / width, (y_leg - 13 * scale) / height),
+                    sw / width,
+                    13 * scale / height,
+                    transform=fig.transFigure,
+                    facecolor=color,
+                    alpha=alpha,
+                    edgecolor=TEXT_COLOR,
+                    linewidth=0.6,
+                )
+            )
             x_leg += sw + 5 * scale + text_w + 16 * scale
         # ---- plot
         ax = fig.add_axes((left_w + 0.045, 0.24, 1.0 - left_w - 0.06, 0.66))
@@ -179,18 +219,34 @@ class Panel:
         if t_travel is not None:
             ax.axvspan(0.0, t_travel, color=(0.90, 0.92, 0.95), zorder=0, lw=0)
         for c in self.curves:
-            ax.plot(c.t, c.y, color=c.color, lw=max(1.0, 1.4 * scale), label=c.label,
-                    ls=(0, (4, 2)) if c.dashed else "-", zorder=2)
+            ax.plot(
+                c.t,
+                c.y,
+                color=c.color,
+                lw=max(1.0, 1.4 * scale),
+                label=c.label,
+                ls=(0, (4, 2)) if c.dashed else "-",
+                zorder=2,
+            )
         ax.set_xlim(0.0, t_end)
         ax.set_xlabel(f"t [{t_unit}]", fontsize=11 * pt, labelpad=1)
         ax.set_ylabel(y_label, fontsize=11 * pt, labelpad=2)
         ax.tick_params(labelsize=10 * pt, length=3 * scale, pad=2)
         ax.yaxis.get_offset_text().set_fontsize(9 * pt)
-        ax.legend(loc="upper right", fontsize=10 * pt, frameon=True, framealpha=0.85,
-                  handlelength=2.5)
+        ax.legend(
+            loc="upper right", fontsize=10 * pt, frameon=True, framealpha=0.85, handlelength=2.5
+        )
         if t_travel is not None:
-            ax.text(0.5 * t_travel, 0.04, "travel", transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=9.5 * pt, color=(0.45, 0.5, 0.6))
+            ax.text(
+                0.5 * t_travel,
+                0.04,
+                "travel",
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize=9.5 * pt,
+                color=(0.45, 0.5, 0.6),
+            )
         ax.grid(True, lw=0.4, color=(0.85, 0.85, 0.85), zorder=1)
         self.background = _canvas_rgb(fig)
         # pixel geometry of the axes (image rows count from the top)

@@ -255,7 +255,7 @@ class Units:
 
 #: Default steps per fastest uncoupled period (docs/convergence.md): output grid and MuJoCo RK4.
 OUTPUT_POINTS_PER_PERIOD = 32
-RK4_STEPS_PER_PERIOD = 200
+RK4_STEPS_PER_PERIOD = 100
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,8 @@ Any consistent units (the paper's presets use eq 22's dimensionless set, m = k2 
 Two variants (:data:`VARIANTS`): ``"corrected"`` is exact planar rigid-body mechanics of the
 machine above (no small-angle approximation; docs/derivation.md), ``"as-printed"`` is the
 text's equations with only OCR defects mended (docs/errata.md lists every difference).
+``fixes`` (:data:`ERRATA_FIXES`) applies single errata to ``"as-printed"``, to attribute the
+difference between the variants row by row (scripts/errata_attribution.py).
 
 Public API: :func:`simulate`, :func:`static_equilibrium`, :func:`linear_modes`,
 :class:`ReferenceModel` (the right-hand side, the per-instant solve and a piecewise
@@ -55,8 +57,12 @@ import numpy as np
 
 from feeddrive_mj.scenario import Scenario
 from reference.model import (
+    ALL_FIXES,
     DEFAULT_RTOL,
+    ERRATA_FIXES,
+    FIRST_ORDER_FIXES,
     METHOD,
+    SECOND_ORDER_FIXES,
     STATE_NAMES,
     VARIANTS,
     ReferenceDivergenceError,
@@ -67,9 +73,13 @@ from reference.model import (
 )
 
 __all__ = [
+    "ALL_FIXES",
     "DEFAULT_RTOL",
     "EQUILIBRIUM_KEYS",
+    "ERRATA_FIXES",
+    "FIRST_ORDER_FIXES",
     "METHOD",
+    "SECOND_ORDER_FIXES",
     "SIGNALS",
     "STATE_NAMES",
     "VARIANTS",
@@ -107,7 +117,7 @@ EQUILIBRIUM_KEYS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
 
 
 def static_equilibrium(
-    scenario: Scenario, s: float, variant: str = "corrected"
+    scenario: Scenario, s: float, variant: str = "corrected", fixes=None
 ) -> dict[str, float]:
     """Static equilibrium with the table held at ``s``.
 
@@ -121,16 +131,20 @@ def static_equilibrium(
         Position of A along the base from D [length].
     variant : str
         One of :data:`VARIANTS`.
+    fixes : iterable of str, optional
+        Erratum fixes for ``"as-printed"`` (keys of :data:`ERRATA_FIXES`); default none.
 
     Returns
     -------
     dict
         :data:`EQUILIBRIUM_KEYS`: h1, h3, h5 [length], theta_M, theta_B [rad], f_P, N [force].
     """
-    return ReferenceModel(scenario, variant).static_equilibrium(s)
+    return ReferenceModel(scenario, variant, fixes).static_equilibrium(s)
 
 
-def linear_modes(scenario: Scenario, s: float, variant: str = "corrected") -> list[dict]:
+def linear_modes(
+    scenario: Scenario, s: float, variant: str = "corrected", fixes=None
+) -> list[dict]:
     """Oscillatory modes of the linearization about the static equilibrium at ``s``.
 
     Parameters
@@ -141,6 +155,8 @@ def linear_modes(scenario: Scenario, s: float, variant: str = "corrected") -> li
         Table position [length], held.
     variant : str
         One of :data:`VARIANTS`.
+    fixes : iterable of str, optional
+        Erratum fixes for ``"as-printed"`` (keys of :data:`ERRATA_FIXES`); default none.
 
     Returns
     -------
@@ -149,10 +165,12 @@ def linear_modes(scenario: Scenario, s: float, variant: str = "corrected") -> li
         ``damped_frequency`` (``Im lambda``) [rad/time], ``damping_ratio`` [-]; five modes
         (h1, h3, h5, theta_M, theta_B) for an underdamped machine.
     """
-    return ReferenceModel(scenario, variant).linear_modes(s)
+    return ReferenceModel(scenario, variant, fixes).linear_modes(s)
 
 
-def simulate(scenario: Scenario, variant: str = "corrected", rtol: float | None = None) -> dict:
+def simulate(
+    scenario: Scenario, variant: str = "corrected", rtol: float | None = None, fixes=None
+) -> dict:
     """Run the reference on a scenario: the engine contract of docs/architecture.md.
 
     Starts from the static equilibrium at ``s_start`` and integrates piecewise between the
@@ -167,6 +185,9 @@ def simulate(scenario: Scenario, variant: str = "corrected", rtol: float | None 
     rtol : float, optional
         DOP853 relative tolerance [-]; default ``scenario.simulation.rtol`` or
         :data:`DEFAULT_RTOL`. ``atol = rtol * ReferenceModel.scales()``.
+    fixes : iterable of str, optional
+        Erratum fixes for ``"as-printed"`` (keys of :data:`ERRATA_FIXES`, docs/errata.md);
+        default none. When given, ``info["fixes"]`` lists them (sorted).
 
     Returns
     -------
@@ -178,11 +199,13 @@ def simulate(scenario: Scenario, variant: str = "corrected", rtol: float | None 
     ------
     ReferenceDivergenceError
         If the integration fails or the state becomes non-finite.
+    ValueError
+        Unknown variant or fix id, or fixes with ``variant="corrected"``.
     """
     wall0 = time.perf_counter()
     if rtol is None:
         rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
-    model = ReferenceModel(scenario, variant)
+    model = ReferenceModel(scenario, variant, fixes)
     prog = scenario.program()
     y0 = model.static_state(prog.s_start)
     eq_start = model.static_equilibrium(prog.s_start)
@@ -229,6 +252,8 @@ def simulate(scenario: Scenario, variant: str = "corrected", rtol: float | None 
         "friction_sign": "sgn(V) of the piece; right-continuous at breakpoints, sgn(0) = 0",
         "wall_time_s": time.perf_counter() - wall0,
     }
+    if model.fixes:
+        info["fixes"] = sorted(model.fixes)
     return {
         "t": t,
         "signals": signals,

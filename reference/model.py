@@ -34,6 +34,90 @@ from feeddrive_mj.scenario import Scenario
 #: The two readings of the paper's equations.
 VARIANTS = ("as-printed", "corrected")
 
+#: Per-erratum fixes of the ``as-printed`` variant (docs/errata.md, "#" column): id -> what the
+#: fix replaces. Each one swaps exactly the printed term for the corrected term inside
+#: :meth:`ReferenceModel._printed` and touches nothing else; with every fix applied the
+#: as-printed equations differ from ``corrected`` only where they keep a small-angle form
+#: (sin x -> x, cos x -> 1). Rows 1, 13-16 have no fix: row 1 (eqs 6-7) and row 14 (eq 9) are
+#: not carried by any term of eqs 12-13 (which ``_printed`` implements) that differs from the
+#: exact expansion, beyond those of rows 2-7; row 13 (sgn V) is applied to both variants;
+#: rows 15-16 are text and OCR.
+ERRATA_FIXES: dict[str, str] = {
+    "E2-coriolis": (
+        "rows 2-3, eqs 8 -> 12-13: Coriolis coefficient 3 -> 2 in 3 V thB' thB, 3 h1' thB' "
+        "(eq 12), 3 V thB', 3 h1' thB' thB (eq 13)"
+    ),
+    "E4-H-thetaM": "row 4, eq 12: H thB'' -> H thM''",
+    "E5-rate-squares": "row 5, eq 12: drop + a thB'^2 - a thB' thM'",
+    "E6-H-thetaM-2nd": (
+        "row 6, eqs 12-13: H thB'^2 thB, H thB'^2, H thB'' thB -> H thM'^2 thM, H thM'^2, "
+        "H thM'' thM"
+    ),
+    "E7-extra-terms": (
+        "row 7, eqs 12-13: drop - a thB'^2 thB^2 + a thB'^2 thB thM (eq 12) and a thB'^2 thM "
+        "- a thB' thM' thM + a thB'' thB^2 - a thB'' thB thM (eq 13)"
+    ),
+    "E8-friction-arm": (
+        "row 8, eq 16: right-interface friction arm H - h1 - (a+b) sin phi -> "
+        "H cos phi - h1 - a sin phi"
+    ),
+    "E9-thrust-arm": "row 9, eq 16: thrust arm h_P = H_P - [h1 + (l/2) sin thM] -> H_P cos thM",
+    "E10-interface-moment": (
+        "row 10, eq 16: (f1+f2) a cos phi - (f3+f4) b cos phi -> "
+        "N (a cos phi + H sin phi) - l (f3+f4)"
+    ),
+    "E11-cutting-arm": "row 11, eq 16: f_cy (c-a) cos thM -> f_cy ((c-a) cos thM + H_W sin thM)",
+    "E12-support-moment": (
+        "row 12, eq 20: ((f5+f6) - (f7+f8)) cos thB L/2 -> L/2 cos thB (f5+..+f8) - L (f7+f8)"
+    ),
+}
+
+#: The fixes of the first-order rows (docs/errata.md, "first order?" = yes).
+FIRST_ORDER_FIXES = frozenset({"E2-coriolis", "E4-H-thetaM", "E8-friction-arm", "E9-thrust-arm"})
+
+#: The fixes of the second-order rows (quadratic in small quantities, or zero in the presets).
+SECOND_ORDER_FIXES = frozenset(ERRATA_FIXES) - FIRST_ORDER_FIXES
+
+#: Every fix: ``as-printed`` with these equals ``corrected`` up to small-angle forms.
+ALL_FIXES = frozenset(ERRATA_FIXES)
+
+
+def check_fixes(variant: str, fixes=None) -> frozenset[str]:
+    """Validate a set of erratum fixes for a variant.
+
+    Parameters
+    ----------
+    variant : str
+        One of :data:`VARIANTS`.
+    fixes : iterable of str, optional
+        Keys of :data:`ERRATA_FIXES`; only allowed (non-empty) with ``"as-printed"``.
+
+    Returns
+    -------
+    frozenset of str
+        The fixes (empty if ``fixes`` is None).
+
+    Raises
+    ------
+    ValueError
+        Unknown fix id, a bare string instead of a collection, or fixes on ``"corrected"``.
+    """
+    if fixes is None:
+        return frozenset()
+    if isinstance(fixes, str):
+        raise ValueError(f"fixes: give a collection of fix ids, not the string {fixes!r}")
+    out = frozenset(fixes)
+    unknown = sorted(out - ALL_FIXES)
+    if unknown:
+        raise ValueError(
+            f"fixes: unknown id(s) {', '.join(map(repr, unknown))}; known: "
+            f"{', '.join(ERRATA_FIXES)}"
+        )
+    if out and variant != "as-printed":
+        raise ValueError(f"fixes apply to the 'as-printed' variant only, not {variant!r}")
+    return out
+
+
 #: Names of the state components, in order.
 STATE_NAMES = (
     "h1",
@@ -193,6 +277,9 @@ class ReferenceModel:
     variant : str
         ``"corrected"`` (exact planar rigid-body mechanics, docs/derivation.md) or
         ``"as-printed"`` (eqs 11-21 as the text prints them, OCR mended; docs/errata.md).
+    fixes : iterable of str, optional
+        Erratum fixes (keys of :data:`ERRATA_FIXES`) applied to ``"as-printed"``: each
+        replaces one printed term by the corrected one. Default none (the text as printed).
 
     Notes
     -----
@@ -200,9 +287,10 @@ class ReferenceModel:
     a pure function of its arguments.
     """
 
-    def __init__(self, scenario: Scenario, variant: str = "corrected") -> None:
+    def __init__(self, scenario: Scenario, variant: str = "corrected", fixes=None) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
+        self.fixes = check_fixes(variant, fixes)
         self.scenario = scenario
         self.variant = variant
         mc = scenario.machine
@@ -338,10 +426,15 @@ class ReferenceModel:
 
     # ---------------------------------------------------------------- as printed
     def _printed(self, y, s, V, acc, sig, tr):
-        """Eqs 11-21 as printed (17c mended, friction times sgn V): docs/errata.md."""
+        """Eqs 11-21 as printed (17c mended, friction times sgn V): docs/errata.md.
+
+        Each fix in ``self.fixes`` (:data:`ERRATA_FIXES`) swaps its printed term for the
+        corrected one; without fixes the arithmetic is the printed equations' exactly.
+        """
         h1, h3, h5, thm, thb, dh1, dh3, dh5, dthm, dthb = y
         M, m, L, a, b, l, H = self.M, self.m, self.L, self.a, self.b, self.l, self.H
         mu, g = self.mu, self.g
+        fx = self.fixes
         phi = thm - thb
         dphi = dthm - dthb
         cb, sb = tr.cos(thb), tr.sin(thb)
@@ -355,13 +448,12 @@ class ReferenceModel:
         f910 = self.k3 * h5 + self.c3 * dh5  # eqs 21e-f
         fr = mu * N * sig  # mu N of eqs 14-15, 18-19, times sgn(V) (conventions.md)
 
-        # eq 20
-        tau_b = (
-            (f56 - f78) * cb * 0.5 * L
-            - f12 * (0.5 * L - s)
-            + f34 * (s + l - 0.5 * L)
-            - f910 * sb * 0.5 * L
-        )
+        # eq 20; E12: supports ((f5+f6) - (f7+f8)) cos thB L/2 -> L/2 cos thB (f5..f8) - L f78
+        if "E12-support-moment" in fx:
+            t_sup = 0.5 * L * cb * (f56 + f78) - L * f78
+        else:
+            t_sup = (f56 - f78) * cb * 0.5 * L
+        tau_b = t_sup - f12 * (0.5 * L - s) + f34 * (s + l - 0.5 * L) - f910 * sb * 0.5 * L
         thbdd = tau_b / self.I_B
         # eqs 18, 19 with a_B of eq 11:
         # a_Bx = h5'' - L/2 thB'' thB - L/2 thB'^2;  a_By = h3'' + L/2 thB'' - L/2 thB'^2 thB
@@ -369,58 +461,88 @@ class ReferenceModel:
         h5dd = (-f910 - N * sb + fr * cb) / m + 0.5 * L * (thbdd * thb + wb2)
         h3dd = (N * cb - (f56 + f78) + fr * sb + m * g) / m - 0.5 * L * (thbdd - wb2 * thb)
 
+        # E2 (rows 2-3): Coriolis coefficient 3 -> 2
+        k_cor = 2.0 if "E2-coriolis" in fx else 3.0
+        # E4 (row 4): eq 12's H thB'' -> H thM'' (moves into the thM'' coefficient below)
+        fix4 = "E4-H-thetaM" in fx
+        # E5 (row 5): eq 12's + a thB'^2 - a thB' thM' -> absent
+        fix5 = "E5-rate-squares" in fx
+        # E6 (row 6): H thB'^2 thB, H thB'^2, H thB'' thB -> H thM'^2 thM, H thM'^2, H thM'' thM
+        fix6 = "E6-H-thetaM-2nd" in fx
+        # E7 (row 7): eq 12's -a thB'^2 thB^2 + a thB'^2 thB thM and eq 13's a thB'^2 thM
+        # - a thB' thM' thM + a thB'' thB^2 - a thB'' thB thM -> absent
+        fix7 = "E7-extra-terms" in fx
+        wm2 = dthm * dthm
         # eq 12 without its h1'' and thM'' terms (-h1'' thB and -a thM'' thM)
         ax0 = (
             acc
-            - 3.0 * V * dthb * thb
-            - 3.0 * dh1 * dthb
-            + a * wb2
+            - k_cor * V * dthb * thb
+            - k_cor * dh1 * dthb
+            + (0.0 if fix5 else a * wb2)
             - s * wb2
-            - H * wb2 * thb
+            - (H * wm2 * thm if fix6 else H * wb2 * thb)
             + h1 * wb2 * thb
-            - a * wb2 * thb * thb
-            + a * wb2 * thb * thm
-            - a * dthb * dthm
+            - (0.0 if fix7 else a * wb2 * thb * thb)
+            + (0.0 if fix7 else a * wb2 * thb * thm)
+            - (0.0 if fix5 else a * dthb * dthm)
             - a * dthm * dthm
             + h5dd
-            + H * thbdd
+            + (0.0 if fix4 else H * thbdd)
             - h1 * thbdd
             - s * thbdd * thb
         )
         # eq 13 without its h1'' and a thM'' terms
         ay0 = (
             acc * thb
-            + 3.0 * V * dthb
-            - 3.0 * dh1 * dthb * thb
-            + H * wb2
+            + k_cor * V * dthb
+            - k_cor * dh1 * dthb * thb
+            + (H * wm2 if fix6 else H * wb2)
             - h1 * wb2
             - s * wb2 * thb
-            + a * wb2 * thm
-            - a * dthb * dthm * thm
+            + (0.0 if fix7 else a * wb2 * thm)
+            - (0.0 if fix7 else a * dthb * dthm * thm)
             - a * dthm * dthm * thm
             + h3dd
             + s * thbdd
-            + H * thbdd * thb
+            + (0.0 if fix6 else H * thbdd * thb)
             - h1 * thbdd * thb
-            + a * thbdd * thb * thb
-            - a * thbdd * thb * thm
+            + (0.0 if fix7 else a * thbdd * thb * thb)
+            - (0.0 if fix7 else a * thbdd * thb * thm)
         )
+        # thM'' coefficients of eqs 12 (-a thM, + H with E4) and 13 (a, + H thM with E6)
+        cx2 = -a * thm + H if fix4 else -a * thm
+        cy2 = a + H * thm if fix6 else a
         # eq 14: N sin thB - mu N cos thB + f_P - f_cx = M a_Mx
         rx = N * sb - fr * cb - self.f_cx - M * ax0
         # eq 15: -N cos thB - mu N sin thB + f_cy + M g = M a_My
         ry = -N * cb - fr * sb + self.f_cy + M * g - M * ay0
         # eq 16 without -f_P h_P; h_P = H_P - [h1 + (a+b)/2 sin thM] (nomenclature)
         ca = self.c - a
+        if "E10-interface-moment" in fx:  # row 10: the interface wrench's moment about P
+            m_left, m_right = N * (a * cp + H * sp), l * f34
+        else:
+            m_left, m_right = f12 * cp * a, f34 * cp * b
+        if "E11-cutting-arm" in fx:  # row 11: + f_cy H_W sin thM
+            m_cut = self.f_cy * (ca * cm + self.H_W * sm)
+        else:
+            m_cut = self.f_cy * ca * cm
+        if "E8-friction-arm" in fx:  # row 8: the right interface's friction on the same line
+            arm_r = H * cp - h1 - a * sp
+        else:
+            arm_r = H - h1 - l * sp
         rr = (
-            f12 * cp * a
-            + self.f_cy * ca * cm
-            - f34 * cp * b
+            m_left
+            + m_cut
+            - m_right
             + mu * sig * f12 * (H - h1 - a * sp)
             - self.f_cx * (self.H_W * cm - ca * sm)
-            + mu * sig * f34 * (H - h1 - l * sp)
+            + mu * sig * f34 * arm_r
         )
-        h_p = self.H_P - (h1 + 0.5 * l * sm)
-        h1dd, thmdd, f_p = _table_solve(M, self.I_M, -thb, -a * thm, 1.0, a, h_p, rx, ry, rr)
+        if "E9-thrust-arm" in fx:  # row 9: table-fixed nut H_P below P
+            h_p = self.H_P * cm
+        else:
+            h_p = self.H_P - (h1 + 0.5 * l * sm)
+        h1dd, thmdd, f_p = _table_solve(M, self.I_M, -thb, cx2, 1.0, cy2, h_p, rx, ry, rr)
         return h1dd, h3dd, h5dd, thmdd, thbdd, f_p, N
 
     # ------------------------------------------------------------------ integration

@@ -197,7 +197,9 @@ def test_table_is_where_the_simulation_says(backend, result):
                 errors.append(np.where(np.r_[inside, True, True], err, 0.0))
                 tops[i].append(want[2])
         err = float(np.max(errors))
-        assert err <= POSITION_TOL_PX, f"table silhouette off by {err:.2f} px: {np.round(errors, 2)}"
+        assert err <= POSITION_TOL_PX, (
+            f"table silhouette off by {err:.2f} px: {np.round(errors, 2)}"
+        )
         spread = np.ptp(tops[1])
         assert spread > MIN_H1_SPREAD_PX, f"h1 moves the table by {spread:.1f} px only"
 
@@ -225,12 +227,17 @@ def test_ghost_shows_where_the_engines_differ_and_hides_where_they_agree(backend
     assert counts["same"] < 0.1 * counts["lifted"], counts
 
 
+# imageio's legacy ffmpeg reader leaves closing its pipes to the garbage collector.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
 def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     import imageio.v2
+    import imageio_ffmpeg
 
     out = tmp_path / "clip.mp4"
-    facts = render_video(result.scenario, out, size=SIZE, fps=FPS, speed=3.0, result=result,
-                         progress=False)
+    facts = render_video(
+        result.scenario, out, size=SIZE, fps=FPS, speed=3.0, result=result, progress=False
+    )
     assert facts["path"] == str(out) and out.exists()
     assert facts["frames"] == math.floor(30.0 * FPS / 3.0) + 1 == 101
     assert facts["backend"] == backend
@@ -244,6 +251,9 @@ def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     assert meta["codec"] == "h264"
     assert meta["fps"] == pytest.approx(FPS)
     assert len(frames) == facts["frames"]
+    n_counted, seconds = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert n_counted == facts["frames"]
+    assert seconds == pytest.approx(facts["frames"] / FPS, abs=1.5 / FPS)
     assert frames[0].shape == (SIZE[1], SIZE[0], 3)
     # H.264 is lossy: the decoded first frame matches the rendered one to within a few levels.
     with VideoRenderer(result, SIZE, fps=FPS, speed=3.0) as vr:
@@ -255,8 +265,9 @@ def test_gif_output(backend, result, tmp_path):
     import imageio.v3 as iio
 
     out = tmp_path / "clip.gif"
-    facts = render_video(result.scenario, out, size=(160, 90), fps=5, speed=6.0, result=result,
-                         progress=False)
+    facts = render_video(
+        result.scenario, out, size=(160, 90), fps=5, speed=6.0, result=result, progress=False
+    )
     frames = iio.imread(out, index=None)
     assert frames.shape[0] == facts["frames"] == 26
     assert frames.shape[1:3] == (90, 160)
@@ -281,8 +292,14 @@ def test_a_failing_render_leaves_no_file(backend, result, tmp_path, monkeypatch,
 
 def test_unknown_camera_names_the_option(backend, result, tmp_path):
     with pytest.raises(VideoOptionError, match="^camera: unknown camera 'nope'"):
-        render_video(result.scenario, tmp_path / "c.mp4", size=SIZE, camera="nope",
-                     result=result, progress=False)
+        render_video(
+            result.scenario,
+            tmp_path / "c.mp4",
+            size=SIZE,
+            camera="nope",
+            result=result,
+            progress=False,
+        )
     assert not list(tmp_path.iterdir())
 
 
