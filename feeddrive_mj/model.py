@@ -25,6 +25,7 @@ Element names used by the rest of the project (keep them stable):
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,11 @@ _TABLE_HALF_THICK = 0.025  # table slab half thickness [l]
 _SPRING_RADIUS = 0.02  # interface springs' radius [l]
 _SITE_SIZE = 0.004  # marker sites [L]
 _TENDON_WIDTH = 0.004  # drawn support springs [L]
+
+
+#: Serialises everything that touches MuJoCo's process-global control callback (the runs of
+#: feeddrive_mj.sim and model compilation, which calls mj_forward). Re-entrant.
+CALLBACK_LOCK = threading.RLock()
 
 
 class ModelFileError(FileNotFoundError):
@@ -98,7 +104,24 @@ def build_model(machine: Machine, scene: bool = False) -> mujoco.MjModel:
     """
     spec = load_spec(scene)
     apply_machine(spec, machine)
-    return spec.compile()
+    return compile_spec(spec)
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """``spec.compile()`` with no control callback installed.
+
+    Compilation runs MuJoCo's forward kinematics on an internal mjData, and an installed Python
+    ``mjcb_control`` (a process-global) would be called with it and fail the compile.
+    """
+    with CALLBACK_LOCK:
+        previous = mujoco.get_mjcb_control()
+        if previous is None:
+            return spec.compile()
+        mujoco.set_mjcb_control(None)
+        try:
+            return spec.compile()
+        finally:
+            mujoco.set_mjcb_control(previous)
 
 
 def layout(machine: Machine) -> dict[str, dict[str, dict[str, Any]]]:

@@ -17,7 +17,7 @@ What a frame shows (docs/video.md):
 
 The factor X is automatic by default: the largest spring deflection of either engine (h1 and
 h1 + l phi at the interfaces, h3 and h3 + L theta_B at the supports, h5) is drawn as
-:data:`AUTO_MAGNIFY_FRACTION` of the table length l, rounded down to a 1-2-5 value, and capped
+:data:`AUTO_MAGNIFY_FRACTION` of the table length l, rounded down to a 1-2-2.5-5 value, and capped
 so that no magnified rotation exceeds :data:`MAX_AUTO_ROTATION`.
 """
 
@@ -250,7 +250,7 @@ def auto_magnification(responses: Sequence[Response], machine: Machine) -> float
     rot = max_rotation(responses)
     if rot > 0.0:
         x = min(x, MAX_AUTO_ROTATION / rot)
-    return _nice(x, (1.0, 2.0, 5.0), "floor") if x >= 1.0 else x
+    return _nice(x, (1.0, 2.0, 2.5, 5.0), "floor") if x >= 1.0 else x
 
 
 # --------------------------------------------------------------------------------------------

@@ -33,7 +33,7 @@ PROBE_TIMEOUT_S = 30.0
 INSTALL_HINT = {
     "egl": "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri",
     "osmesa": "apt-get install libosmesa6",
-    "glfw": "a display (X11/Wayland) and libglfw3",
+    "glfw": "apt-get install libglfw3 (and run with a display)",
 }
 
 _PROBE_CODE = textwrap.dedent(
@@ -175,7 +175,7 @@ def select_backend(timeout: float = PROBE_TIMEOUT_S) -> str:
         reasons.append(f"{backend}: {reason}")
     hints = " or ".join(INSTALL_HINT[b] for b in candidates)
     raise RenderBackendError(
-        f"no headless OpenGL backend works ({'; '.join(reasons)}); install {hints}"
+        f"no headless OpenGL backend works ({'; '.join(reasons)}); to fix: {hints}"
     )
 
 
@@ -235,7 +235,7 @@ class OffscreenRenderer:
             raise
         except Exception as exc:
             raise RenderBackendError(
-                f"cannot create a {backend} OpenGL context ({exc}); install {INSTALL_HINT[backend]}"
+                f"cannot create a {backend} OpenGL context ({exc}); to fix: {INSTALL_HINT[backend]}"
             ) from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._con)
         self.scene = mujoco.MjvScene(model, maxgeom=max_geom)

@@ -219,14 +219,16 @@ class Panel:
         if t_travel is not None:
             ax.axvspan(0.0, t_travel, color=(0.90, 0.92, 0.95), zorder=0, lw=0)
         for c in self.curves:
+            # The dashed reference is wider and drawn under the thin MuJoCo line, so agreement
+            # shows as one line with a halo and a disagreement as two.
             ax.plot(
                 c.t,
                 c.y,
                 color=c.color,
-                lw=max(1.0, 1.4 * scale),
+                lw=max(1.0, (2.6 if c.dashed else 1.2) * scale),
                 label=c.label,
-                ls=(0, (4, 2)) if c.dashed else "-",
-                zorder=2,
+                ls=(0, (3, 1.5)) if c.dashed else "-",
+                zorder=2 if c.dashed else 3,
             )
         ax.set_xlim(0.0, t_end)
         ax.set_xlabel(f"t [{t_unit}]", fontsize=11 * pt, labelpad=1)

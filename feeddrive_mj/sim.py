@@ -42,14 +42,13 @@ from __future__ import annotations
 
 import contextlib
 import math
-import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from feeddrive_mj.model import build_model
+from feeddrive_mj.model import CALLBACK_LOCK, build_model
 from feeddrive_mj.motion import MotionProgram, Piece
 from feeddrive_mj.physics import FeedDrive
 from feeddrive_mj.results import EQUILIBRIUM_KEYS, SIGNALS
@@ -61,7 +60,7 @@ FREE_JOINTS = ("h5", "h3", "theta_B", "h1", "phi")
 #: Breakpoints closer than this fraction of a step to a step boundary are that boundary.
 _SNAP = 1e-9
 
-_LOCK = threading.RLock()
+_LOCK = CALLBACK_LOCK
 
 
 class SimulationError(RuntimeError):
@@ -195,22 +194,25 @@ class _Engine:
                 a = st[0] * sin(st[1] * (d.time - st[2])) + st[3]
             else:
                 a = slow(d.time)
-            # friction on the table along t_B, F = -mu sgn N with N = -qfrc_passive[h1]
-            f_t = st[4] * qfrc_passive[i_h1v]
+            # friction on the table along t_B, F = -mu sgn N with N = -qfrc_passive[h1].
+            # Python floats throughout: a diverging state gives inf/nan (caught by the stepping
+            # loop) instead of numpy warnings inside MuJoCo's call.
+            f_t = st[4] * float(qfrc_passive[i_h1v])
             qfrc_applied[i_s] = f_t
-            qfrc_applied[i_phi] = f_t * qpos[i_h1q]
+            qfrc_applied[i_phi] = f_t * float(qpos[i_h1q])
             if cutting:  # moment about the table's mass centre of the force at the cut point
-                rx = site_xpos[i_cut, 0] - xipos[i_table, 0]
-                rz = site_xpos[i_cut, 2] - xipos[i_table, 2]
+                rx = float(site_xpos[i_cut, 0]) - float(xipos[i_table, 0])
+                rz = float(site_xpos[i_cut, 2]) - float(xipos[i_table, 2])
                 xfrc_table[4] = rz * fx - rx * fz
             ctrl[i_u] = 0.0
             fwd_act(model, data)
             fwd_acc(model, data)
-            x = qacc_smooth[i_s]
+            x = float(qacc_smooth[i_s])
             ctrl[i_u] = 1.0
             fwd_act(model, data)
             fwd_acc(model, data)
-            ctrl[i_u] = (a - x) / (qacc_smooth[i_s] - x)
+            y = float(qacc_smooth[i_s]) - x
+            ctrl[i_u] = (a - x) / y if y != 0.0 else math.nan
 
         return callback
 
@@ -277,7 +279,10 @@ class _Engine:
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
         for j in range(n):
-            for arr, idx, step, col in ((d.qpos, self.free_q, dq, j), (d.qvel, self.free_v, dv, n + j)):
+            for arr, idx, step, col in (
+                (d.qpos, self.free_q, dq, j),
+                (d.qvel, self.free_v, dv, n + j),
+            ):
                 d.qpos[:] = qpos0
                 d.qvel[:] = 0.0
                 arr[idx[j]] += step[j]
@@ -320,7 +325,7 @@ class _Engine:
         qpos, qvel, qacc, act = d.qpos, d.qvel, d.qacc, d.actuator_force
         qfrc_passive = d.qfrc_passive
         i_sv, i_h1, i_u = self.v["s"], self.v["h1"], self.i_thrust
-        warnings = self.warnings
+        warnings, isfinite = self.warnings, np.isfinite
         fwd, rk4 = mujoco.mj_forward, mujoco.mj_RungeKutta
         n_steps = n_split = 0
 
@@ -331,7 +336,7 @@ class _Engine:
             row[nq + nv] = qacc[i_sv]
             row[nq + nv + 1] = act[i_u]
             row[nq + nv + 2] = -qfrc_passive[i_h1]
-            if not math.isfinite(row.sum()) or warnings.any():
+            if not isfinite(row).all() or warnings.any():
                 self._fail(t)
             if diag is not None:
                 diag.record(k)
@@ -432,9 +437,7 @@ class _Diagnostics:
         o["power_friction"][k] = float(d.qfrc_applied @ d.qvel)
         o["power_thrust"][k] = float(d.qfrc_actuator @ d.qvel)
         self.buf[:] = 0.0
-        mujoco.mj_applyFT(
-            m, d, e.cut_force, np.zeros(3), d.site_xpos[e.i_cut], e.i_table, self.buf
-        )
+        mujoco.mj_applyFT(m, d, e.cut_force, np.zeros(3), d.site_xpos[e.i_cut], e.i_table, self.buf)
         o["power_cutting"][k] = float(self.buf @ d.qvel)
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -712,8 +715,7 @@ def convergence_study(
     for n in err:
         if 2 * n in err:
             order[n] = {
-                k: math.log2(err[n][k] / err[2 * n][k]) if err[2 * n][k] else None
-                for k in signals
+                k: math.log2(err[n][k] / err[2 * n][k]) if err[2 * n][k] else None for k in signals
             }
     finest_error = {}
     if finest // 2 in runs:

@@ -313,9 +313,11 @@ def test_automatic_magnification_and_rotation_limit(backend, result):
         for r in (result.mujoco, result.reference)
         for v in render.deflections(r, result.scenario.machine).values()
     )
-    # 1-2-5 rounding down: the largest deflection is drawn as 2-5 % of l (unless the rotation
-    # cap bit, which the assertion above covers).
+    # 1-2-2.5-5 rounding down: the largest deflection is drawn as 2.5-5 % of l (unless the
+    # rotation cap bit, which the assertion above covers).
     assert x * d_max <= render.AUTO_MAGNIFY_FRACTION * l * (1 + 1e-9)
-    assert x * d_max >= 0.4 * render.AUTO_MAGNIFY_FRACTION * l or vr.max_magnified_rotation > 0.099
+    assert x * d_max >= 0.5 * render.AUTO_MAGNIFY_FRACTION * l * (1 - 1e-9) or (
+        vr.max_magnified_rotation > 0.5 * render.MAX_AUTO_ROTATION
+    )
     with pytest.raises(VideoOptionError, match="^magnify: "):
         VideoRenderer(result, SIZE, fps=FPS, magnify=1e4 * x)
