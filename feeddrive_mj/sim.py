@@ -304,12 +304,13 @@ class _Engine:
     ) -> tuple[np.ndarray, dict[str, np.ndarray], int, int]:
         """Step RK4 over the grid ``times`` from the current state; record at every grid point.
 
-        ``piece_of_step`` gives the events ``(step, kind, t_break, piece)``: kind 0 switches to
-        ``piece`` at the start of step ``step``; kind 1 splits that step at ``t_break`` and
-        switches to ``piece`` there. ``None``: the table stays held.
+        ``piece_of_step`` gives the events ``(step, kind, t_break, piece)`` in time order: kind 0
+        switches to ``piece`` at the start of step ``step``; kind 1 splits that step at
+        ``t_break`` and switches to ``piece`` there (several per step allowed). ``None``: the
+        table stays held.
 
         Returns the record (columns qpos, qvel, a, f_P, N), the diagnostics, the number of
-        RK4 steps and of split steps.
+        RK4 steps taken (sub-steps included) and of breakpoints that split a step.
         """
         m, d = self.model, self.data
         n_out = len(times)
@@ -347,35 +348,39 @@ class _Engine:
             for j in range(substeps):
                 i = k * substeps + j
                 t = tk + j * h
-                split = None
+                splits = None
                 while i == next_step:
                     _, kind, t_break, piece = events[ev]
                     if kind == 0:
                         self.set_piece(piece)
+                    elif splits is None:
+                        splits = [(t_break, piece)]
                     else:
-                        split = (t_break, piece)
+                        splits.append((t_break, piece))
                     ev += 1
                     next_step = events[ev][0]
                 d.time = t
                 fwd(m, d)
                 if j == 0:
                     record(k, t)
-                if split is None:
+                if splits is None:
                     rk4(m, d, 4)
                     n_steps += 1
                     continue
-                t_break, piece = split
-                t_next = tk + (j + 1) * h
-                m.opt.timestep = t_break - t
-                rk4(m, d, 4)
-                self.set_piece(piece)
-                d.time = t_break
-                m.opt.timestep = t_next - t_break
-                fwd(m, d)
+                # breakpoints inside this step: a sub-step up to each, then the rest
+                t_a = t
+                for t_break, piece in splits:
+                    m.opt.timestep = t_break - t_a
+                    rk4(m, d, 4)
+                    self.set_piece(piece)
+                    d.time = t_a = t_break
+                    fwd(m, d)
+                    n_steps += 1
+                    n_split += 1
+                m.opt.timestep = tk + (j + 1) * h - t_a
                 rk4(m, d, 4)
                 m.opt.timestep = h
-                n_steps += 2
-                n_split += 1
+                n_steps += 1
         # the last grid point (events at the final step boundary: right-continuous)
         i = (n_out - 1) * substeps
         while i == next_step:

@@ -11,7 +11,8 @@ triangular: the base moment equation (20) holds no unknown but theta_B''; the ba
 equations (18-19) then give h5'' and h3''; the table's three equations (14-16) leave a 3x3
 system in (h1'', theta_M'', f_P) that :func:`_table_solve` eliminates by hand (two rows hold
 f_P linearly, eq 15 does not hold it at all). The derivation is docs/derivation.md; the
-differences between the two variants are docs/errata.md.
+differences between the two variants are docs/errata.md, and :data:`ERRATA_FIXES` applies them
+to ``as-printed`` one row at a time (``ReferenceModel(scenario, "as-printed", fixes=...)``).
 
 State vector (paper frame, scenario units)::
 

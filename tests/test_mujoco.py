@@ -366,6 +366,19 @@ def test_tracking_with_breakpoints_and_reverse(sc: Scenario, splits: int) -> Non
     assert info["split_steps"] == splits, "each breakpoint inside a step splits that step"
 
 
+def test_two_breakpoints_inside_one_step() -> None:
+    # T = 0.003 < h = 0.005: both acceleration jumps (T/2, T) fall inside the first step
+    sc = short(
+        "constant-acceleration",
+        duration=0.003,
+        motion={"s_end": 0.4001},
+        simulation={"t_end": 1.0, "output_step": 0.005, "timestep": 0.005},
+    )
+    info = sim.simulate(sc)["info"]
+    assert info["split_steps"] == 2 and info["steps"] == sc.n_output() - 1 + 2
+    assert info["tracking_error"] < TRACK_TOL, f"tracking error {info['tracking_error']:.2e} L"
+
+
 def test_breakpoint_on_grid_is_right_continuous() -> None:
     out = sim.simulate(short("constant-acceleration", duration=4.0))
     t, a = out["t"], out["signals"]["a"]

@@ -10,7 +10,13 @@ import sys
 import pytest
 
 from feeddrive_mj.presets import PRESETS, paper_machine, preset
-from feeddrive_mj.scenario import MACHINE_FIELDS, ScenarioError, loads_scenario
+from feeddrive_mj.scenario import (
+    MACHINE_FIELDS,
+    OUTPUT_POINTS_PER_PERIOD,
+    RK4_STEPS_PER_PERIOD,
+    ScenarioError,
+    loads_scenario,
+)
 
 BASE = PRESETS["cycloidal-v0.01"].toml()
 
@@ -82,8 +88,8 @@ def test_default_steps_resolve_the_fastest_uncoupled_period() -> None:
     w = sc.machine.natural_frequency_bound()
     # the table's heave-pitch trace bound: 2 k1/M + k1 (a^2 + b^2)/I_M = 166.7 + 500
     assert w == pytest.approx(math.sqrt(2 * 5 / 0.06 + 5 * 0.02 / 2e-4), rel=1e-12)
-    assert sc.fastest_period / sc.timestep() >= 200
-    assert sc.fastest_period / sc.output_step() >= 32
+    assert sc.fastest_period / sc.timestep() >= RK4_STEPS_PER_PERIOD
+    assert sc.fastest_period / sc.output_step() >= OUTPUT_POINTS_PER_PERIOD
 
 
 # ------------------------------------------------------------------------------ bad input
