@@ -230,7 +230,7 @@ def layout(machine: Machine) -> dict[str, dict[str, dict[str, Any]]]:
         },
         "camera": {
             "closeup": {"pos": [l / 2.0, -1.5 * l, z_slab]},
-            "side": {"pos": [L / 2.0, -1.1 * L, -0.03 * L]},  # scene only
+            "side": {"pos": [L / 2.0, -1.1 * L, 0.15 * L]},  # scene only
             "overview": {"pos": [1.2 * L, -0.9 * L, 0.45 * L]},  # scene only
         },
         "light": {

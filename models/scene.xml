@@ -34,8 +34,8 @@
     <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -0.12" material="groundplane"
         contype="0" conaffinity="0"/>
     <!-- The whole machine seen from the -y side along +y, so that world x (the paper's x) points
-         right and the paper's y (down) points down in the image. -->
-    <camera name="side" pos="0.5 -1.1 -0.03" xyaxes="1 0 0 0 0 1"/>
+         right and the paper's y (down) points down in the image; tilted 11 degrees down. -->
+    <camera name="side" pos="0.5 -1.1 0.15" xyaxes="1 0 0 0 0.2 1"/>
     <!-- Three-quarter view from the front, above. -->
     <camera name="overview" pos="1.2 -0.9 0.45" xyaxes="0.8 0.6 0 -0.25 0.33 0.91"/>
   </worldbody>

@@ -464,7 +464,14 @@ def test_callback_is_scoped_and_restored() -> None:
     finally:
         mujoco.set_mjcb_control(previous)
     got = []
-    worker = threading.Thread(target=lambda: got.append(sim._LOCK.acquire(timeout=5.0)))
+
+    def try_lock() -> None:  # from another thread: the lock must be free (and is released)
+        ok = sim._LOCK.acquire(timeout=5.0)
+        got.append(ok)
+        if ok:
+            sim._LOCK.release()
+
+    worker = threading.Thread(target=try_lock)
     worker.start()
     worker.join()
     assert got == [True], "the run lock was left held"
