@@ -46,8 +46,9 @@ _BASE_DEPTH = 0.05  # base bottom at z = -0.05 L [L]
 _SPRING_LENGTH = 0.05  # support springs' drawn length [L]
 _PEDESTAL = (0.03, 0.05, 0.01)  # pedestal half sizes [L]
 _SCREW_RADIUS = 0.006  # ball screw [L]
-_TABLE_GAP = 0.025  # table underside above the guideway line [l]
-_TABLE_HALF_THICK = 0.025  # table slab half thickness [l]
+_TABLE_GAP = 0.07  # table underside above the guideway line (visual only) [l]
+_TABLE_HALF_THICK = 0.02  # table slab half thickness [l]
+_SPRING_DEPTH = 0.05  # interface springs' hidden part below the rail tops [l]
 _SPRING_RADIUS = 0.02  # interface springs' radius [l]
 _SITE_SIZE = 0.004  # marker sites [L]
 _TENDON_WIDTH = 0.004  # drawn support springs [L]
@@ -138,9 +139,11 @@ def layout(machine: Machine) -> dict[str, dict[str, dict[str, Any]]]:
     L, l, a, H = mc.L, mc.l, mc.a, mc.H
     z_nut = H - mc.H_P  # nut, and the screw axis, relative to the guideway line [length]
     z_cut = H + mc.H_W  # cutting point [length]
-    z_slab = 2.0 * _TABLE_GAP * l  # slab centre (0.05 l) [length]
-    z_top = z_slab + _TABLE_HALF_THICK * l
+    # The slab floats a visual gap above the guideway line (z = 0, the rail tops, where the
+    # physics puts A): the magnified h1 (drawn up to 5 % of l) must not sink it into the rails.
     z_bottom = _TABLE_GAP * l
+    z_slab = z_bottom + _TABLE_HALF_THICK * l  # slab centre (0.09 l) [length]
+    z_top = z_slab + _TABLE_HALF_THICK * l
     tiny = 1e-3 * l  # smallest drawn half size [length]
     bed_z = -(_BASE_DEPTH - _BED_HALF_HEIGHT) * L
     pedestal_z = -(_BASE_DEPTH + _SPRING_LENGTH + _PEDESTAL[2]) * L
@@ -149,7 +152,12 @@ def layout(machine: Machine) -> dict[str, dict[str, dict[str, Any]]]:
     yf = -_RAIL_Y * L  # front (camera side) rail
 
     def interface(x: float, y: float) -> dict[str, Any]:
-        return {"size": [_SPRING_RADIUS * l, 0, 0], "fromto": [x, y, z_bottom, x, y, 0.0]}
+        # From the slab's underside down into the rail (hidden there), so that the visible part
+        # always spans rail top to table: gap - h1 (and gap - h1 - l phi at the right end).
+        return {
+            "size": [_SPRING_RADIUS * l, 0, 0],
+            "fromto": [x, y, z_bottom, x, y, -_SPRING_DEPTH * l],
+        }
 
     def span(z0: float, z1: float) -> tuple[float, float]:
         """Half height and centre of a box spanning z0..z1 (at least ``tiny``)."""

@@ -32,16 +32,40 @@ PROFILES = ("cycloidal", "constant-acceleration", "asymmetric-cycloidal")
 
 @dataclass(frozen=True)
 class Piece:
-    """One analytic piece of a program on ``[t0, t1]`` (``t1 = inf`` for the final hold)."""
+    """One analytic piece of a program on ``[t0, t1]`` (``t1 = inf`` for the final hold).
 
-    t0: float
-    t1: float
+    Every piece has the same closed form in ``tau = t - t0``::
+
+        a(tau) = A sin(w tau) + C
+        V(tau) = v0 + C tau + (A / w) (1 - cos(w tau))
+        s(tau) = s0 + v0 tau + C tau^2 / 2 + (A / w) (tau - sin(w tau) / w)
+
+    (cosine rise or fall: A != 0, C = 0; constant acceleration: A = 0; hold: all zero but s0).
+    """
+
+    t0: float  # start of the piece [time]
+    t1: float  # end of the piece [time]
     kind: str  # "cycloid", "cyc-rise", "cyc-fall", "const-acc" or "hold"
     s0: float  # position at t0 [length]
-    v_peak: float  # v_max for the cosine pieces, unused otherwise [length/time]
-    acc: float  # constant acceleration for "const-acc" (signed) [length/time^2]
-    v0: float  # velocity at t0 for "const-acc" [length/time]
-    span: float  # cosine half-period for cyc-rise / cyc-fall (the rise or fall time) [time]
+    v0: float  # velocity at t0 [length/time]
+    A: float  # amplitude of the sinusoidal acceleration [length/time^2]
+    w: float  # its angular frequency (1 where A = 0) [rad/time]
+    C: float  # constant acceleration [length/time^2]
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """``(s, V, a)`` at a scalar time, with ``math`` (fast; same formula as arrays)."""
+        tau = t - self.t0
+        A, w, C = self.A, self.w, self.C
+        swt = math.sin(w * tau)
+        return (
+            self.s0 + self.v0 * tau + 0.5 * C * tau * tau + (A / w) * (tau - swt / w),
+            self.v0 + C * tau + (A / w) * (1.0 - math.cos(w * tau)),
+            A * swt + C,
+        )
+
+    def acceleration(self, t: float) -> float:
+        """``a`` at a scalar time [length/time^2]."""
+        return self.A * math.sin(self.w * (t - self.t0)) + self.C
 
 
 @dataclass(frozen=True)
@@ -110,8 +134,8 @@ class MotionProgram:
         out = []
         pieces = self.pieces
         for left, right in zip(pieces[:-1], pieces[1:], strict=True):
-            a_left = _eval_piece(left, left.t1, self.direction)[2]
-            a_right = _eval_piece(right, right.t0, self.direction)[2]
+            a_left = _eval_piece(left, left.t1)[2]
+            a_right = _eval_piece(right, right.t0)[2]
             if abs(a_left - a_right) > 1e-12 * max(1.0, abs(a_left), abs(a_right)):
                 out.append(left.t1)
         return tuple(out)
@@ -147,11 +171,10 @@ class MotionProgram:
             [length], [length/time], [length/time^2].
         """
         pieces = self.pieces
-        sigma = self.direction
         if piece is not None:
-            return _eval_piece(pieces[piece], t, sigma)
+            return _eval_piece(pieces[piece], t)
         if np.ndim(t) == 0:
-            return _eval_piece(pieces[self.piece_index(float(t))], float(t), sigma)
+            return _eval_piece(pieces[self.piece_index(float(t))], float(t))
         t = np.asarray(t, dtype=float)
         s = np.empty_like(t)
         v = np.empty_like(t)
@@ -161,7 +184,7 @@ class MotionProgram:
         for i, p in enumerate(pieces):
             mask = idx == i
             if mask.any():
-                s[mask], v[mask], a[mask] = _eval_piece(p, t[mask], sigma)
+                s[mask], v[mask], a[mask] = _eval_piece(p, t[mask])
         return s, v, a
 
     def sliding_sign(self, piece: int) -> float:
@@ -179,52 +202,35 @@ def _build_pieces(p: MotionProgram) -> tuple[Piece, ...]:
     T, vmax, sig = p.duration, p.v_max, p.direction
     s0 = p.s_start
     if p.profile == "cycloidal":
-        pieces = [Piece(0.0, T, "cycloid", s0, vmax, 0.0, 0.0, T)]
+        w = 2.0 * math.pi / T  # eq 29
+        pieces = [Piece(0.0, T, "cycloid", s0, 0.0, sig * 0.5 * vmax * w, w, 0.0)]
     elif p.profile == "constant-acceleration":
         acc = 2.0 * vmax / T  # reach v_max at T/2 [length/time^2]
         s_mid = s0 + sig * 0.5 * acc * (T / 2) ** 2
         pieces = [
-            Piece(0.0, T / 2, "const-acc", s0, vmax, sig * acc, 0.0, T / 2),
-            Piece(T / 2, T, "const-acc", s_mid, vmax, -sig * acc, sig * vmax, T / 2),
+            Piece(0.0, T / 2, "const-acc", s0, 0.0, 0.0, 1.0, sig * acc),
+            Piece(T / 2, T, "const-acc", s_mid, sig * vmax, 0.0, 1.0, -sig * acc),
         ]
-    else:  # asymmetric-cycloidal
+    else:  # asymmetric-cycloidal: half-cosine rise over r T, half-cosine fall over (1 - r) T
         t_r = p.peak_fraction * T
         s_mid = s0 + sig * vmax * t_r / 2.0  # area under the half-cosine rise
+        w_up, w_down = math.pi / t_r, math.pi / (T - t_r)
         pieces = [
-            Piece(0.0, t_r, "cyc-rise", s0, vmax, 0.0, 0.0, t_r),
-            Piece(t_r, T, "cyc-fall", s_mid, vmax, 0.0, sig * vmax, T - t_r),
+            Piece(0.0, t_r, "cyc-rise", s0, 0.0, sig * 0.5 * vmax * w_up, w_up, 0.0),
+            Piece(t_r, T, "cyc-fall", s_mid, sig * vmax, -sig * 0.5 * vmax * w_down, w_down, 0.0),
         ]
-    pieces.append(Piece(T, math.inf, "hold", p.s_end, 0.0, 0.0, 0.0, 0.0))
+    pieces.append(Piece(T, math.inf, "hold", p.s_end, 0.0, 0.0, 1.0, 0.0))
     return tuple(pieces)
 
 
-def _eval_piece(p: Piece, t, sig: float):
-    """Closed-form (s, V, a) of one piece; ``t`` may be a float or an array."""
+def _eval_piece(p: Piece, t):
+    """Closed-form (s, V, a) of one piece (the formula of :class:`Piece`); float or array."""
+    if np.ndim(t) == 0:
+        return p.at(float(t))
     tau = np.asarray(t, dtype=float) - p.t0
-    scalar = np.ndim(t) == 0
-    if p.kind == "cycloid":
-        w = 2.0 * math.pi / p.span
-        s = p.s0 + sig * 0.5 * p.v_peak * (tau - np.sin(w * tau) / w)
-        v = sig * 0.5 * p.v_peak * (1.0 - np.cos(w * tau))
-        a = sig * 0.5 * p.v_peak * w * np.sin(w * tau)
-    elif p.kind == "cyc-rise":
-        w = math.pi / p.span
-        s = p.s0 + sig * 0.5 * p.v_peak * (tau - np.sin(w * tau) / w)
-        v = sig * 0.5 * p.v_peak * (1.0 - np.cos(w * tau))
-        a = sig * 0.5 * p.v_peak * w * np.sin(w * tau)
-    elif p.kind == "cyc-fall":
-        w = math.pi / p.span
-        s = p.s0 + sig * 0.5 * p.v_peak * (tau + np.sin(w * tau) / w)
-        v = sig * 0.5 * p.v_peak * (1.0 + np.cos(w * tau))
-        a = -sig * 0.5 * p.v_peak * w * np.sin(w * tau)
-    elif p.kind == "const-acc":
-        s = p.s0 + p.v0 * tau + 0.5 * p.acc * tau**2
-        v = p.v0 + p.acc * tau
-        a = p.acc + 0.0 * tau
-    else:  # hold
-        s = p.s0 + 0.0 * tau
-        v = 0.0 * tau
-        a = 0.0 * tau
-    if scalar:
-        return float(s), float(v), float(a)
+    A, w, C = p.A, p.w, p.C
+    swt = np.sin(w * tau)
+    s = p.s0 + p.v0 * tau + 0.5 * C * tau * tau + (A / w) * (tau - swt / w)
+    v = p.v0 + C * tau + (A / w) * (1.0 - np.cos(w * tau))
+    a = A * swt + C
     return s, v, a

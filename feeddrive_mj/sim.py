@@ -88,34 +88,12 @@ def control_callback(callback: Callable[[Any, Any], None] | None) -> Iterator[No
 # --------------------------------------------------------------------------------------------
 
 
-def piece_acceleration(piece: Piece, sigma: float) -> tuple[float, float, float, float] | None:
+def piece_acceleration(piece: Piece) -> tuple[float, float, float, float]:
     """Coefficients ``(A, w, t0, C)`` with ``a(t) = A sin(w (t - t0)) + C`` on ``piece``.
 
-    The same operations, in the same order, as ``motion._eval_piece``, so the values agree with
-    ``program.evaluate(t, piece=i)`` to rounding of ``sin`` (a test checks it). ``None`` for a
-    piece kind this module does not know (the callback then calls ``program.evaluate``).
-
-    Parameters
-    ----------
-    piece : Piece
-        One piece of a :class:`~feeddrive_mj.motion.MotionProgram`.
-    sigma : float
-        The program's direction, +1 or -1 [-].
+    The closed form of :class:`~feeddrive_mj.motion.Piece`, unpacked for the callback.
     """
-    if piece.kind == "cycloid":
-        w = 2.0 * math.pi / piece.span
-        return sigma * 0.5 * piece.v_peak * w, w, piece.t0, 0.0
-    if piece.kind == "cyc-rise":
-        w = math.pi / piece.span
-        return sigma * 0.5 * piece.v_peak * w, w, piece.t0, 0.0
-    if piece.kind == "cyc-fall":
-        w = math.pi / piece.span
-        return -sigma * 0.5 * piece.v_peak * w, w, piece.t0, 0.0
-    if piece.kind == "const-acc":
-        return 0.0, 0.0, piece.t0, piece.acc
-    if piece.kind == "hold":
-        return 0.0, 0.0, piece.t0, 0.0
-    return None
+    return piece.A, piece.w, piece.t0, piece.C
 
 
 # --------------------------------------------------------------------------------------------
@@ -151,28 +129,21 @@ class _Engine:
         self.cut_force = np.array([-cut.f_cx, 0.0, -cut.f_cy])
         self.has_cutting = bool(cut.f_cx != 0.0 or cut.f_cy != 0.0)
         self.data.xfrc_applied[self.i_table, :3] = self.cut_force
-        # [A, w, t0, C, mu*sgn, slow]: the current step's piece (see _set_piece).
-        self.state: list[Any] = [0.0, 0.0, 0.0, 0.0, 0.0, None]
+        # [A, w, t0, C, mu*sgn]: the current step's piece (see set_piece).
+        self.state: list[float] = [0.0, 0.0, 0.0, 0.0, 0.0]
         self.callback = self._make_callback()
         self.warnings = self.data.warning.number  # a live view of the warning counters
 
     # ------------------------------------------------------------------ piece selection
     def set_piece(self, index: int) -> None:
         """Drive with piece ``index`` of the program (acceleration and friction sign)."""
-        coef = piece_acceleration(self.pieces[index], self.program.direction)
         st = self.state
-        if coef is None:
-            program = self.program
-            st[:4] = [0.0, 0.0, 0.0, 0.0]
-            st[5] = lambda t, i=index: program.evaluate(t, piece=i)[2]
-        else:
-            st[:4] = coef
-            st[5] = None
+        st[:4] = piece_acceleration(self.pieces[index])
         st[4] = self.mu * self.program.sliding_sign(index)
 
     def set_hold(self) -> None:
         """Hold the table: s'' = 0 and no friction (sgn 0), as for the static equilibrium."""
-        self.state[:] = [0.0, 0.0, 0.0, 0.0, 0.0, None]
+        self.state[:] = [0.0, 0.0, 0.0, 0.0, 0.0]
 
     def _make_callback(self) -> Callable[[Any, Any], None]:
         model, data, st = self.model, self.data, self.state
@@ -189,11 +160,7 @@ class _Engine:
         def callback(m: Any, d: Any) -> None:
             if d is not data:
                 return
-            slow = st[5]
-            if slow is None:
-                a = st[0] * sin(st[1] * (d.time - st[2])) + st[3]
-            else:
-                a = slow(d.time)
+            a = st[0] * sin(st[1] * (d.time - st[2])) + st[3]
             # friction on the table along t_B, F = -mu sgn N with N = -qfrc_passive[h1].
             # Python floats throughout: a diverging state gives inf/nan (caught by the stepping
             # loop) instead of numpy warnings inside MuJoCo's call.

@@ -140,30 +140,33 @@
              The right interface is the fixed tendon interface_right (eq 17c, 17d). -->
         <joint name="h1" type="slide" axis="0 0 -1" stiffness="5" damping="0.02"/>
         <joint name="phi" type="hinge" axis="0 1 0"/>
-        <!-- Visual: the table slab, its bottom a gap 0.025 l above the guideway line so that the
-             interface springs show; thickness 0.05 l (l = a + b = 0.2). -->
-        <geom name="table_slab" class="visual" material="table_mat" size="0.1 0.07 0.005"
-            pos="0.1 0 0.01"/>
-        <!-- Interface springs (visual): cylinders from the table's underside down to the rail
-             tops at A (x = 0) and at the right end (x = l). The opaque rail hides what passes
-             its top face, so the visible length is 0.025 l - h1 at A and
-             0.025 l - (h1 + l phi) at the right end: compression shortens it. -->
+        <!-- Visual: the table slab, its bottom a gap 0.07 l above the guideway line (visual only:
+             the physics puts A on the guideway line), thickness 0.04 l (l = a + b = 0.2). The gap
+             is larger than the largest deflection a video draws (5 % of l at its automatic
+             magnification), so the magnified table never sinks into the rails. -->
+        <geom name="table_slab" class="visual" material="table_mat" size="0.1 0.07 0.004"
+            pos="0.1 0 0.018"/>
+        <!-- Interface springs (visual): cylinders fixed to the table at A (x = 0) and at the right
+             end (x = l), from the slab's underside down through the rail tops (the guideway
+             line) to 0.05 l below them. The opaque rail hides the part below its top face, so
+             the visible part always spans rail to table, 0.07 l - h1 long at A and
+             0.07 l - (h1 + l phi) at the right end: compression shortens it. -->
         <geom name="interface_left_spring_front" class="visual" type="cylinder"
-            material="spring_mat" size="0.004" fromto="0 -0.05 0.005 0 -0.05 0"/>
+            material="spring_mat" size="0.004" fromto="0 -0.05 0.014 0 -0.05 -0.01"/>
         <geom name="interface_left_spring_back" class="visual" type="cylinder"
-            material="spring_mat" size="0.004" fromto="0 0.05 0.005 0 0.05 0"/>
+            material="spring_mat" size="0.004" fromto="0 0.05 0.014 0 0.05 -0.01"/>
         <geom name="interface_right_spring_front" class="visual" type="cylinder"
-            material="spring_mat" size="0.004" fromto="0.2 -0.05 0.005 0.2 -0.05 0"/>
+            material="spring_mat" size="0.004" fromto="0.2 -0.05 0.014 0.2 -0.05 -0.01"/>
         <geom name="interface_right_spring_back" class="visual" type="cylinder"
-            material="spring_mat" size="0.004" fromto="0.2 0.05 0.005 0.2 0.05 0"/>
+            material="spring_mat" size="0.004" fromto="0.2 0.05 0.014 0.2 0.05 -0.01"/>
         <!-- Ball nut around the screw and its bracket up to the slab (visual). -->
         <geom name="nut_block" class="visual" material="nut_mat" size="0.008 0.015 0.012"
             pos="0.1 0 -0.01"/>
-        <geom name="nut_bracket" class="visual" material="nut_mat" size="0.004 0.01 0.01"
-            pos="0.1 0 0"/>
+        <geom name="nut_bracket" class="visual" material="nut_mat" size="0.004 0.01 0.014"
+            pos="0.1 0 0.004"/>
         <!-- Workpiece up to the cutting point (visual). -->
-        <geom name="workpiece" class="visual" material="workpiece_mat" size="0.02 0.03 0.0055"
-            pos="0.16 0 0.0205"/>
+        <geom name="workpiece" class="visual" material="workpiece_mat" size="0.02 0.03 0.002"
+            pos="0.16 0 0.024"/>
         <site name="table_left_end" pos="0 0 0"/>
         <site name="table_right_end" pos="0.2 0 0"/>
         <site name="table_mass_centre" pos="0.1 0 0.01"/>
@@ -174,7 +177,7 @@
         <site name="cutting_point" pos="0.16 0 0.026"/>
         <!-- Follows the table's travel (position offset fixed in the world frame, orientation
              fixed): the table and its interface springs, seen along +y like camera "side". -->
-        <camera name="closeup" mode="track" pos="0.1 -0.3 0.01" xyaxes="1 0 0 0 0 1"/>
+        <camera name="closeup" mode="track" pos="0.1 -0.3 0.018" xyaxes="1 0 0 0 0 1"/>
       </body>
     </body>
   </worldbody>

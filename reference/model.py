@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from feeddrive_mj.motion import MotionProgram, Piece
+from feeddrive_mj.motion import MotionProgram
 from feeddrive_mj.scenario import Scenario
 
 #: The two readings of the paper's equations.
@@ -152,49 +152,6 @@ class ReferenceDivergenceError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class _PieceEval:
-    """Closed-form ``(s, V, a)`` of one :class:`~feeddrive_mj.motion.Piece`, with ``math``.
-
-    The same formulas as ``feeddrive_mj.motion._eval_piece`` (which works on numpy arrays and
-    costs ~5 us a call); a test checks the two agree to rounding. Unknown piece kinds fall back
-    to ``program.evaluate(t, piece=index)``.
-    """
-
-    piece: Piece
-    sigma: float
-    program: MotionProgram
-    index: int
-
-    def __call__(self, t: float) -> tuple[float, float, float]:
-        p = self.piece
-        sig = self.sigma
-        tau = t - p.t0
-        kind = p.kind
-        if kind == "cycloid" or kind == "cyc-rise":
-            w = (2.0 * math.pi if kind == "cycloid" else math.pi) / p.span
-            h = sig * 0.5 * p.v_peak
-            return (
-                p.s0 + h * (tau - math.sin(w * tau) / w),
-                h * (1.0 - math.cos(w * tau)),
-                h * w * math.sin(w * tau),
-            )
-        if kind == "cyc-fall":
-            w = math.pi / p.span
-            h = sig * 0.5 * p.v_peak
-            return (
-                p.s0 + h * (tau + math.sin(w * tau) / w),
-                h * (1.0 + math.cos(w * tau)),
-                -h * w * math.sin(w * tau),
-            )
-        if kind == "const-acc":
-            return (p.s0 + p.v0 * tau + 0.5 * p.acc * tau * tau, p.v0 + p.acc * tau, p.acc)
-        if kind == "hold":
-            return (p.s0, 0.0, 0.0)
-        s, v, a = self.program.evaluate(t, piece=self.index)
-        return float(s), float(v), float(a)
-
-
-@dataclass(frozen=True)
 class _Hold:
     """The table held at ``s`` (V = a = 0)."""
 
@@ -226,11 +183,8 @@ class Segment:
 
 def program_segments(program: MotionProgram) -> tuple[Segment, ...]:
     """The program's pieces as integration segments (friction sign from ``sliding_sign``)."""
-    pieces = program.pieces
-    sig = program.direction
     return tuple(
-        Segment(p.t0, p.t1, _PieceEval(p, sig, program, i), program.sliding_sign(i))
-        for i, p in enumerate(pieces)
+        Segment(p.t0, p.t1, p.at, program.sliding_sign(i)) for i, p in enumerate(program.pieces)
     )
 
 

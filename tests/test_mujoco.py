@@ -261,7 +261,7 @@ def test_piece_acceleration_matches_program() -> None:
     ]
     for prog in progs:
         for i, piece in enumerate(prog.pieces):
-            A, w, t0, C = sim.piece_acceleration(piece, prog.direction)
+            A, w, t0, C = sim.piece_acceleration(piece)
             t1 = piece.t1 if math.isfinite(piece.t1) else piece.t0 + 3.0
             for t in np.linspace(piece.t0, t1, 17):
                 want = prog.evaluate(float(t), piece=i)[2]
