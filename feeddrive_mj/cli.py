@@ -46,6 +46,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes")
     p.add_argument(
+        "--publish",
+        action="store_true",
+        help="also refresh README.md's claims table and docs/figures/ (maintainers)",
+    )
+    p.add_argument(
         "--no-sensitivity",
         action="store_true",
         help="skip the M / mu sensitivity runs of the claims (faster)",
@@ -96,7 +101,11 @@ def cmd_reproduce(args) -> int:
     from feeddrive_mj.reproduce import reproduce
 
     report = reproduce(
-        args.out, video=args.video, jobs=args.jobs, sensitivity=not args.no_sensitivity
+        args.out,
+        video=args.video,
+        jobs=args.jobs,
+        sensitivity=not args.no_sensitivity,
+        publish=args.publish,
     )
     print(f"report: {report}")
     return 0

@@ -273,7 +273,7 @@ def reproduce(
     video: bool = False,
     jobs: int | None = None,
     sensitivity: bool = True,
-    publish: bool = True,
+    publish: bool = False,
 ) -> Path:
     """Run the paper's presets, draw its figures, judge its claims and write the report.
 

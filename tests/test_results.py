@@ -103,3 +103,13 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path) -> None:
     atomic_write_text(tmp_path / "ok.txt", "done")
     assert [p.name for p in tmp_path.iterdir()] == ["ok.txt"]
     assert (tmp_path / "ok.txt").stat().st_mode & 0o044, "written file is not world-readable"
+
+
+def test_engines_name_the_contract_signals() -> None:
+    """Both engines emit exactly the signals of docs/architecture.md, in the CSV order."""
+    import reference
+    from feeddrive_mj import physics
+
+    assert tuple(reference.SIGNALS) == tuple(SIGNALS)
+    assert tuple(physics.PAPER_STATE) == tuple(SIGNALS)
+    assert tuple(reference.EQUILIBRIUM_KEYS) == EQUILIBRIUM_KEYS
