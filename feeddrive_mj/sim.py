@@ -73,14 +73,25 @@ def control_callback(callback: Callable[[Any, Any], None] | None) -> Iterator[No
 
     Holds the module lock for the block, so that runs in one process are serialised (the
     callback is process-global). Re-entrant within one thread.
+
+    MuJoCo's own warning printer (stderr and MUJOCO_LOG.TXT in the working directory) is muted
+    for the block as well: warnings are read from ``d.warning`` and reported as one-line
+    :class:`SimulationError` messages instead.
     """
     with _LOCK:
         previous = mujoco.get_mjcb_control()
+        previous_warning = mujoco.get_mju_user_warning()
         mujoco.set_mjcb_control(callback)
+        mujoco.set_mju_user_warning(_ignore_warning_text)
         try:
             yield
         finally:
             mujoco.set_mjcb_control(previous)
+            mujoco.set_mju_user_warning(previous_warning)
+
+
+def _ignore_warning_text(message: str) -> None:
+    """MuJoCo warning handler: the text is dropped; ``d.warning`` counts the warning."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -167,3 +167,15 @@ def test_cli_module_only_dispatches() -> None:
     for forbidden in ("import numpy", "import mujoco", "open(", "write_text"):
         assert forbidden not in text, f"cli.py contains {forbidden!r}"
     assert os.path.getsize(src) < 12_000
+
+
+def test_diverging_run_is_one_line_error(tmp_path: Path) -> None:
+    """An RK4 step of 0.2 is ~5 / omega_max: beyond RK4's stability limit (2.8 / omega), so the
+    MuJoCo run must diverge and stop with one line, writing nothing."""
+    path = write_scenario(
+        tmp_path, "t_end = 60.0\n", "t_end = 60.0\noutput_step = 0.2\ntimestep = 0.2\n"
+    )
+    out = tmp_path / "out"
+    proc = feeddrive("run", str(path), "--engine", "mujoco", "--out", str(out))
+    assert_one_line_error(proc, "diverged")
+    assert not out.exists() or not any(out.iterdir())

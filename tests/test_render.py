@@ -7,6 +7,7 @@ Where no headless OpenGL backend works, the rendering tests skip with the backen
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -45,6 +46,8 @@ def backend() -> str:
     try:
         return render.select_backend()
     except RenderBackendError as exc:
+        if os.environ.get("CI"):  # .ci/run installs Mesa's EGL: CI must render, never skip
+            pytest.fail(f"CI has no GL backend: {exc}")
         pytest.skip(str(exc))
 
 
@@ -176,6 +179,9 @@ def test_table_is_where_the_simulation_says(backend, result):
     magnify = 0.04 * result.scenario.machine.l / amp
     with VideoRenderer(result, SIZE, fps=FPS, magnify=magnify, ghost=False, panel=False) as vr:
         assert len(vr.views) == 2
+        # The world-fixed guideway line is drawn in front of the machine and can cross the
+        # table's lower corners (here the right end dips to z = 0): hide it, as an occluder.
+        vr.rm.model.geom_rgba[vr.rm.model.geom("video/guideway_line").id, 3] = 0.0
         errors, tops = [], {0: [], 1: []}
         for k in np.linspace(0, vr.n_frames - 1, 7).astype(int):
             image = vr.render_view(int(k))
@@ -321,3 +327,17 @@ def test_automatic_magnification_and_rotation_limit(backend, result):
     )
     with pytest.raises(VideoOptionError, match="^magnify: "):
         VideoRenderer(result, SIZE, fps=FPS, magnify=1e4 * x)
+
+
+def test_scene_closeup_camera_follows_s_only(backend, result):
+    # models/scene.xml's closeup uses mode="track" (follows the table, magnified h1 included);
+    # the video re-anchors it: its world offset from (s, 0, 0) is constant, so h1 shows.
+    with VideoRenderer(result, SIZE, fps=FPS, ghost=False, panel=False, camera="closeup") as vr:
+        cid = vr.views[0].cam_id
+        offsets, table_z = [], []
+        for k in np.linspace(0, vr.n_frames - 1, 7).astype(int):
+            vr.pose(int(k))
+            offsets.append(vr.data.cam_xpos[cid] - [vr.solid_q["s"][k], 0.0, 0.0])
+            table_z.append(vr.data.xpos[vr.rm.model.body("table").id][2])
+        assert np.ptp(offsets, axis=0).max() < 1e-12 * result.scenario.machine.L
+        assert np.ptp(table_z) > 0.01 * result.scenario.machine.l  # the magnified h1 moves it
