@@ -534,7 +534,9 @@ def _layout_views(vr: VideoRenderer, camera: str | None) -> list[View]:
                 f"camera: unknown camera {camera!r}; the scene has {', '.join(scene_names)} "
                 "(default: the machine and close-up views)"
             )
-        return [View(camera, "", (0, 0, w, h), names.index(camera))]
+        view = View(camera, "", (0, 0, w, h), names.index(camera))
+        _follow_s_only(vr, view)
+        return [view]
     h_top = 2 * int(round(h * MACHINE_VIEW_FRACTION / 2))
     machine_view = View(
         VIEW_CAMERAS[0], "whole machine", (0, 0, w, h_top), names.index(VIEW_CAMERAS[0])
@@ -576,6 +578,33 @@ def _layout_views(vr: VideoRenderer, camera: str | None) -> list[View]:
         m.cam_fovy[view.cam_id] = extent
     vr._close_offset = vr.scenario.machine.l / 2.0
     return [machine_view, close_view]
+
+
+def _follow_s_only(vr: VideoRenderer, view: View) -> None:
+    """Make a scene camera tracking the table (``closeup``) follow its travel s only.
+
+    MuJoCo's ``mode="track"`` follows the body's whole motion, so with magnified deflections the
+    table would stand still in the view; MuJoCo has no mode that follows one joint. The camera
+    is re-anchored in the world at its pose for s = 0 (deflections zero) and moved along x with
+    the true-scale s each frame, like the default close-up. Other cameras are left alone.
+    """
+    import mujoco
+
+    m, cid = vr.rm.model, view.cam_id
+    table = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "table")
+    if m.cam_mode[cid] != mujoco.mjtCamLight.mjCAMLIGHT_TRACK or m.cam_bodyid[cid] != table:
+        return
+    d = mujoco.MjData(m)  # qpos0: s = 0 and no deflection
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_camlight(m, d)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, d.cam_xmat[cid])
+    m.cam_bodyid[cid] = 0
+    m.cam_mode[cid] = mujoco.mjtCamLight.mjCAMLIGHT_FIXED
+    m.cam_pos[cid] = d.cam_xpos[cid]
+    m.cam_quat[cid] = quat
+    vr._close_offset = float(d.cam_xpos[cid, 0])
+    view.follow = True
 
 
 def _quat_to_mat(quat: np.ndarray) -> np.ndarray:

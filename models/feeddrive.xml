@@ -175,8 +175,12 @@
         <!-- Cutting point: c = 0.16 along the table, H_W = 0.016 above P, Section 3 [L]:
              (c, 0, H + H_W). -->
         <site name="cutting_point" pos="0.16 0 0.026"/>
-        <!-- Follows the table's travel (position offset fixed in the world frame, orientation
-             fixed): the table and its interface springs, seen along +y like camera "side". -->
+        <!-- The table and its interface springs, seen along +y like camera "side". mode="track"
+             keeps the offset and orientation fixed in the world frame and follows the table body:
+             its travel s, and also its deflection h1, which is invisible at true scale (~1e-5 L)
+             in python -m mujoco.viewer. MuJoCo has no camera mode that follows one joint only;
+             feeddrive video (feeddrive_mj/render.py) re-anchors this camera so that, with
+             magnified deflections, it follows s only and the table moves in it. -->
         <camera name="closeup" mode="track" pos="0.1 -0.3 0.018" xyaxes="1 0 0 0 0 1"/>
       </body>
     </body>

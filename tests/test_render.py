@@ -227,7 +227,7 @@ def test_ghost_shows_where_the_engines_differ_and_hides_where_they_agree(backend
     for name, res in (("same", same), ("lifted", lifted)):
         with VideoRenderer(res, SIZE, fps=FPS, magnify=magnify, panel=False) as vr:
             counts[name] = _green_pixels(vr.render_view(vr.n_frames // 2))
-    # The slab is ~ 0.2 x 0.01 L, ~ 70 x 4 px here; lifted by 0.02 L (~ 7 px) it shows a band of
+    # The slab is ~ 0.2 x 0.008 L, ~ 70 x 3 px here; lifted by 0.02 L (~ 7 px) it shows a band of
     # several hundred pixels. Agreement leaves at most stray edge pixels.
     assert counts["lifted"] > 150, counts
     assert counts["same"] < 0.1 * counts["lifted"], counts
