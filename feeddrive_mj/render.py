@@ -23,6 +23,7 @@ so that no magnified rotation exceeds :data:`MAX_AUTO_ROTATION`.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -32,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from feeddrive_mj.provenance import provenance
 from feeddrive_mj.render_backend import (
     OffscreenRenderer,
     RenderBackendError,
@@ -948,7 +950,11 @@ def render_video(
             dynamic_ncols=True,
         )
         try:
-            with VideoWriter(path, wh, fps_i) as writer:
+            meta = {
+                "title": f"feeddrive-mj: {scenario.name}",
+                "comment": json.dumps(provenance(scenario), sort_keys=True),
+            }
+            with VideoWriter(path, wh, fps_i, meta) as writer:
                 for frame in vr.frames():
                     writer.write(frame)
                     bar.update(1)

@@ -56,8 +56,14 @@ def temporary_path(path: Path) -> Path:
     return path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
 
 
-def ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
-    """The ffmpeg command line that reads raw rgb24 frames on stdin and writes ``path``."""
+def ffmpeg_command(
+    path: Path, size: tuple[int, int], fps: float, metadata: dict[str, str] | None = None
+) -> list[str]:
+    """The ffmpeg command line that reads raw rgb24 frames on stdin and writes ``path``.
+
+    ``metadata`` (MP4 only; GIF has no metadata fields) becomes container tags, e.g. ``title``
+    and ``comment`` (the provenance of the run).
+    """
     import imageio_ffmpeg
 
     w, h = size
@@ -101,9 +107,10 @@ def ffmpeg_command(path: Path, size: tuple[int, int], fps: float) -> list[str]:
             "yuv420p",
             "-movflags",
             "+faststart",
-            "-f",
-            "mp4",
         ]
+        for key, value in (metadata or {}).items():
+            cmd += ["-metadata", f"{key}={value}"]
+        cmd += ["-f", "mp4"]
     return [*cmd, str(path)]
 
 
@@ -123,10 +130,17 @@ class VideoWriter:
     KeyboardInterrupt) ffmpeg is killed and the temporary file removed.
     """
 
-    def __init__(self, path: str | os.PathLike[str], size: tuple[int, int], fps: float) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        size: tuple[int, int],
+        fps: float,
+        metadata: dict[str, str] | None = None,
+    ) -> None:
         self.path = check_output_path(path)
         self.size = size
         self.fps = fps
+        self.metadata = dict(metadata or {})
         self.tmp = temporary_path(self.path)
         self.frames = 0
         self._proc: subprocess.Popen[bytes] | None = None
@@ -135,7 +149,7 @@ class VideoWriter:
     def __enter__(self) -> VideoWriter:
         self._log = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
-            ffmpeg_command(self.tmp, self.size, self.fps),
+            ffmpeg_command(self.tmp, self.size, self.fps, self.metadata),
             stdin=subprocess.PIPE,
             stdout=subprocess.DEVNULL,
             stderr=self._log,

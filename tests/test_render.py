@@ -265,6 +265,22 @@ def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     with VideoRenderer(result, SIZE, fps=FPS, speed=3.0) as vr:
         first = vr.frame(0).astype(float)
     assert np.mean(np.abs(frames[0] - first)) < 4.0
+    # the file records what produced it: the scenario and the package versions
+    import json
+    import re
+    import subprocess
+
+    tags = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(out), "-f", "ffmetadata", "-"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    comment = next(line for line in tags.splitlines() if line.startswith("comment="))
+    # ffmetadata escapes '=', ';', '#', '\\' and newlines with a backslash
+    prov = json.loads(re.sub(r"\\(.)", r"\1", comment.removeprefix("comment=")))
+    assert prov["scenario"]["name"] == result.scenario.name
+    assert prov["package_versions"]["mujoco"] != "not installed"
 
 
 def test_gif_output(backend, result, tmp_path):
