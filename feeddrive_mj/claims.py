@@ -391,32 +391,17 @@ def judge(
             for sig in ("h3", "h5", "h1")
         }
     )
-    cyc = results[CYCLOIDAL]
-    resp = cyc.responses[engine]
-    v5 = claim5(
-        beating_numbers(
-            resp.time,
-            resp.signals["h1"],
-            resp.signals["a"],
-            cyc.scenario.motion.T,
-            resp.equilibrium_start["h1"],
-            modes,
-        )
-    )
-    v5.numbers["other_programs"] = {}
-    for name in (CONSTANT_ACCELERATION, TYPES["type 2"], TYPES["type 3"]):
+
+    def beating(name: str) -> Verdict:
         r = results[name]
         rr = r.responses[engine]
-        other = claim5(
-            beating_numbers(
-                rr.time,
-                rr.signals["h1"],
-                rr.signals["a"],
-                r.scenario.motion.T,
-                rr.equilibrium_start["h1"],
-                modes,
-            )
-        )
+        h1, a, T = rr.signals["h1"], rr.signals["a"], r.scenario.motion.T
+        return claim5(beating_numbers(rr.time, h1, a, T, rr.equilibrium_start["h1"], modes))
+
+    v5 = beating(CYCLOIDAL)
+    v5.numbers["other_programs"] = {}
+    for name in (CONSTANT_ACCELERATION, TYPES["type 2"], TYPES["type 3"]):
+        other = beating(name)
         v5.numbers["other_programs"][name] = {"holds": other.holds, "parts": other.parts}
     return [v1, v2, v3, v4, v5]
 

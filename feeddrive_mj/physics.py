@@ -11,24 +11,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from feeddrive_mj.results import SIGNALS
+
 #: Paper state names (docs/architecture.md) in the order of :meth:`FeedDrive.paper_state`.
-PAPER_STATE = (
-    "s",
-    "v",
-    "a",
-    "h1",
-    "h3",
-    "h5",
-    "theta_M",
-    "theta_B",
-    "f_P",
-    "N",
-    "h1_dot",
-    "h3_dot",
-    "h5_dot",
-    "theta_M_dot",
-    "theta_B_dot",
-)
+PAPER_STATE = tuple(SIGNALS)
 
 
 class FeedDrive:

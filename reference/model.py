@@ -181,6 +181,18 @@ class Segment:
     sigma: float
 
 
+def _central_jacobian(f, y: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Central-difference Jacobian of ``f`` at ``y`` in the first ``len(step)`` components."""
+    cols = []
+    for j, h in enumerate(step):
+        yp = y.copy()
+        ym = y.copy()
+        yp[j] += h
+        ym[j] -= h
+        cols.append((f(yp) - f(ym)) / (2.0 * h))
+    return np.column_stack(cols)
+
+
 def program_segments(program: MotionProgram) -> tuple[Segment, ...]:
     """The program's pieces as integration segments (friction sign from ``sliding_sign``)."""
     return tuple(
@@ -614,15 +626,7 @@ class ReferenceModel:
         step = 1e-2 * scale[:5]
         for _ in range(30):
             r = self._held_accel(y, s)[5:]
-            jac = np.empty((5, 5))
-            for j in range(5):
-                yp = y.copy()
-                ym = y.copy()
-                yp[j] += step[j]
-                ym[j] -= step[j]
-                jac[:, j] = (self._held_accel(yp, s)[5:] - self._held_accel(ym, s)[5:]) / (
-                    2.0 * step[j]
-                )
+            jac = _central_jacobian(lambda yy: self._held_accel(yy, s)[5:], y, step)
             dq = np.linalg.solve(jac, -r)
             y[:5] += dq
             if np.all(np.abs(dq) <= 1e-14 * scale[:5] + 1e-15 * np.abs(y[:5])):
@@ -651,15 +655,7 @@ class ReferenceModel:
         the state at that scale to ~1e-10, and rounding stays below 1e-12 relative).
         """
         y0 = self.static_state(s)
-        step = 1e-2 * self.scales()
-        A = np.empty((10, 10))
-        for j in range(10):
-            yp = y0.copy()
-            ym = y0.copy()
-            yp[j] += step[j]
-            ym[j] -= step[j]
-            A[:, j] = (self._held_accel(yp, s) - self._held_accel(ym, s)) / (2.0 * step[j])
-        return A
+        return _central_jacobian(lambda yy: self._held_accel(yy, s), y0, 1e-2 * self.scales())
 
     def linear_modes(self, s: float) -> list[dict[str, float]]:
         """Oscillatory modes of the linearization about the static equilibrium at ``s``.
