@@ -49,7 +49,7 @@ class ScenarioError(ValueError):
 # --------------------------------------------------------------------------------------------
 
 #: Machine keys, their meaning, dimension and the check applied. ``pos``: finite and > 0;
-#: ``nonneg``: finite and >= 0; ``real``: any finite number (a signed offset).
+#: ``nonneg``: finite and >= 0; ``real``: any finite number.
 MACHINE_FIELDS: dict[str, tuple[str, str, str]] = {
     "m": ("mass of the base (supporting structure)", "mass", "pos"),
     "M": ("mass of the table", "mass", "pos"),
@@ -60,10 +60,14 @@ MACHINE_FIELDS: dict[str, tuple[str, str, str]] = {
         "pos",
     ),
     "b": ("distance from P to the table's right end, along the table", "length", "pos"),
-    "c": ("distance from A to the cutting point, along the table", "length", "real"),
-    "H": ("height of P above the guideway line", "length", "real"),
-    "H_P": ("distance of the ball-screw nut below P (the paper's arm h_P)", "length", "real"),
-    "H_W": ("height of the cutting point above P", "length", "real"),
+    "c": (
+        "distance from A to the cutting point, along the table (0 <= c <= l)",
+        "length",
+        "nonneg",
+    ),
+    "H": ("height of P above the guideway line", "length", "nonneg"),
+    "H_P": ("distance of the ball-screw nut below P (the paper's arm h_P)", "length", "nonneg"),
+    "H_W": ("height of the cutting point above P", "length", "nonneg"),
     "I_B": ("moment of inertia of the base about its mass centre Q", "mass*length^2", "pos"),
     "I_M": ("moment of inertia of the table about P", "mass*length^2", "pos"),
     "k1": ("stiffness of each guideway interface", "force/length", "pos"),
@@ -423,6 +427,11 @@ def scenario_from_dict(data: dict[str, Any], name: str = "scenario") -> Scenario
     machine = Machine(
         **{k: _number("machine", k, mt[k], MACHINE_FIELDS[k][2]) for k in MACHINE_FIELDS}
     )
+    if machine.c > machine.l:
+        raise ScenarioError(
+            f"machine.c: the cutting point must lie on the table, 0 <= c <= l = a + b = "
+            f"{machine.l:g}, got {machine.c:g}"
+        )
     if machine.l >= machine.L:
         raise ScenarioError(
             f"machine.a: the table length l = a + b = {machine.l:g} must be less than "

@@ -101,6 +101,8 @@ BAD = [
     (edit("machine", "c2", "-1e-3"), "machine.c2: must be a finite number >= 0"),
     (edit("machine", "mu", "-0.1"), "machine.mu: must be a finite number >= 0"),
     (edit("machine", "H", '"high"'), "machine.H: must be a finite number"),
+    (edit("machine", "H_P", "-0.02"), "machine.H_P: must be a finite number >= 0"),
+    (edit("machine", "c", "0.25"), "machine.c: the cutting point must lie on the table"),
     (edit("machine", "k2", None), "machine.k2: missing key"),
     (edit("machine", "zeta", "1.0"), "machine.zeta: unknown key"),
     (edit("machine", "a", "0.95"), "table length l = a + b"),
