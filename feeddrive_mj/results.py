@@ -168,10 +168,8 @@ class Response:
             raise ValueError(f"{path}: missing column {missing[0]!r}")
         return cls(engine, cols["t"], {k: cols[k] for k in SIGNALS}, units or Units())
 
-    def plot(
-        self, names: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P"), ax=None
-    ):
-        """Plot signals against time; returns the matplotlib figure."""
+    def plot(self, names: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")):
+        """Plot signals against time, one axis per signal; returns the matplotlib figure."""
         from feeddrive_mj.plots import plot_responses
 
         return plot_responses({self.engine: self}, names=names)

@@ -113,3 +113,14 @@ def test_engines_name_the_contract_signals() -> None:
     assert tuple(reference.SIGNALS) == tuple(SIGNALS)
     assert tuple(physics.PAPER_STATE) == tuple(SIGNALS)
     assert tuple(reference.EQUILIBRIUM_KEYS) == EQUILIBRIUM_KEYS
+
+
+def test_plots_carry_symbols_and_units() -> None:
+    resp = Response.from_engine("mujoco", synthetic(), SC.units)
+    fig = resp.plot(names=("h1", "f_P"))
+    labels = [ax.get_ylabel() for ax in fig.axes if ax.get_visible()]
+    assert labels == ["$h_1$ [L]", "$f_P$ [k2 L]"]
+    assert fig.axes[-1].get_xlabel() == "$t$ [sqrt(m/k2)]"
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
