@@ -10,10 +10,33 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
+
+if TYPE_CHECKING:
+    from feeddrive_mj.scenario import Scenario
 
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """``ArgumentParser`` whose usage errors are one line too (``--help`` shows the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        msg = " ".join(message.split())
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {msg} (see {self.prog} --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -24,7 +47,7 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="feeddrive",
         description="Cheng & Shiu's feed-drive model: reference ODE and MuJoCo, side by side.",
     )
@@ -44,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="the main job: every paper preset, figures and report")
     p.add_argument("--out", type=Path, default=Path("out/reproduce"), metavar="DIR")
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
-    p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes")
+    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
     p.add_argument(
         "--publish",
         action="store_true",
@@ -67,13 +90,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _scenario(args):
+def _scenario(args: argparse.Namespace) -> Scenario:
     from feeddrive_mj.runner import resolve_scenario
 
     return resolve_scenario(args.preset if args.preset else Path(args.scenario))
 
 
-def cmd_run(args) -> int:
+def cmd_run(args: argparse.Namespace) -> int:
+    """``feeddrive run``; returns the exit status."""
     from feeddrive_mj.runner import run
 
     result = run(_scenario(args), engine=args.engine, reference_variant=args.reference_variant)
@@ -84,7 +108,8 @@ def cmd_run(args) -> int:
     return 0
 
 
-def cmd_presets(args) -> int:
+def cmd_presets(args: argparse.Namespace) -> int:
+    """``feeddrive presets``; returns the exit status."""
     from feeddrive_mj.presets import PRESETS, preset
 
     if args.show:
@@ -97,7 +122,8 @@ def cmd_presets(args) -> int:
     return 0
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """``feeddrive reproduce``; returns the exit status."""
     from feeddrive_mj.reproduce import reproduce
 
     report = reproduce(
@@ -111,7 +137,8 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def cmd_video(args) -> int:
+def cmd_video(args: argparse.Namespace) -> int:
+    """``feeddrive video``; returns the exit status."""
     from feeddrive_mj.render import parse_size, render_video
 
     facts = render_video(

@@ -29,6 +29,9 @@ import numpy as np
 
 PROFILES = ("cycloidal", "constant-acceleration", "asymmetric-cycloidal")
 
+#: ``(s, V, a)``: floats for a scalar time, arrays for an array of times.
+_SVA = tuple[float | np.ndarray, float | np.ndarray, float | np.ndarray]
+
 
 @dataclass(frozen=True)
 class Piece:
@@ -62,10 +65,6 @@ class Piece:
             self.v0 + C * tau + (A / w) * (1.0 - math.cos(w * tau)),
             A * swt + C,
         )
-
-    def acceleration(self, t: float) -> float:
-        """``a`` at a scalar time [length/time^2]."""
-        return self.A * math.sin(self.w * (t - self.t0)) + self.C
 
 
 @dataclass(frozen=True)
@@ -154,7 +153,7 @@ class MotionProgram:
                 return i
         return len(pieces) - 1
 
-    def evaluate(self, t: float | np.ndarray, piece: int | None = None):
+    def evaluate(self, t: float | np.ndarray, piece: int | None = None) -> _SVA:
         """Position, velocity and acceleration ``(s, V, a)`` at time(s) ``t``.
 
         Parameters
@@ -223,7 +222,7 @@ def _build_pieces(p: MotionProgram) -> tuple[Piece, ...]:
     return tuple(pieces)
 
 
-def _eval_piece(p: Piece, t):
+def _eval_piece(p: Piece, t: float | np.ndarray) -> _SVA:
     """Closed-form (s, V, a) of one piece (the formula of :class:`Piece`); float or array."""
     if np.ndim(t) == 0:
         return p.at(float(t))

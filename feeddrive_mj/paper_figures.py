@@ -22,6 +22,9 @@ import numpy as np
 from feeddrive_mj.plots import plt, provenance_metadata, save_figure
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
     from feeddrive_mj.results import Response, RunResult
 
 #: Engines drawn, bottom to top: (label, extra line properties). The program's colour and
@@ -196,7 +199,7 @@ def _window(resp: Response, T: float, window: str) -> tuple[np.ndarray, np.ndarr
     return t[mask], mask
 
 
-def draw(spec: FigureSpec, results: Mapping[str, RunResult]):
+def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
     """Draw one figure; returns the matplotlib figure."""
     n = len(spec.panels)
     fig, axes = plt.subplots(1, n, figsize=(7.6 if n == 1 else 11.5, 4.6), squeeze=False)
@@ -252,7 +255,7 @@ def draw(spec: FigureSpec, results: Mapping[str, RunResult]):
     return fig
 
 
-def _legend(ax, spec: FigureSpec) -> None:
+def _legend(ax: Axes, spec: FigureSpec) -> None:
     from matplotlib.lines import Line2D
 
     handles = [

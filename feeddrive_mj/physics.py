@@ -11,6 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from feeddrive_mj.model import JOINTS
 from feeddrive_mj.results import SIGNALS
 
 #: Paper state names (docs/architecture.md) in the order of :meth:`FeedDrive.paper_state`.
@@ -33,8 +34,8 @@ class FeedDrive:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.model = model
         self.data = data
-        self._qpos = {n: int(model.joint(n).qposadr[0]) for n in _JOINT_NAMES}
-        self._dof = {n: int(model.joint(n).dofadr[0]) for n in _JOINT_NAMES}
+        self._qpos = {n: int(model.joint(n).qposadr[0]) for n in JOINTS}
+        self._dof = {n: int(model.joint(n).dofadr[0]) for n in JOINTS}
         self._interface = int(model.tendon("interface_right").id)
         self._thrust = int(model.actuator("thrust").id)
 
@@ -184,10 +185,9 @@ class FeedDrive:
 
     def coordinates(self) -> np.ndarray:
         """(h5, h3, theta_B, s, h1, phi), read by name [length, rad]."""
-        return np.array([self._q(n) for n in _JOINT_NAMES])
+        return np.array([self._q(n) for n in JOINTS])
 
 
-_JOINT_NAMES = ("h5", "h3", "theta_B", "s", "h1", "phi")
 _SETTABLE = {
     "s",
     "h1",

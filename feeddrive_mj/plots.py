@@ -16,6 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from feeddrive_mj.results import Response, RunResult
     from feeddrive_mj.scenario import Scenario
 
@@ -34,7 +36,7 @@ def plot_responses(
     responses: Mapping[str, Response],
     names: tuple[str, ...] = DEFAULT_SIGNALS,
     scenario: Scenario | None = None,
-):
+) -> Figure:
     """Overlay the responses of several engines, one axis per signal; returns the figure."""
     order = [e for e in ENGINE_STYLE if e in responses] + [
         e for e in responses if e not in ENGINE_STYLE
@@ -71,7 +73,7 @@ def plot_responses(
 
 
 def save_figure(
-    fig, path: str | Path, metadata: dict[str, str] | None = None, close: bool = True
+    fig: Figure, path: str | Path, metadata: dict[str, str] | None = None, close: bool = True
 ) -> Path:
     """Save atomically (temporary name, then rename); close the figure unless ``close=False``."""
     from feeddrive_mj.provenance import AtomicPath
@@ -81,10 +83,12 @@ def save_figure(
     meta = dict(metadata or {})
     if fmt == "svg":
         meta = {"Description": meta.get("Description", "")} if meta else None
-    with AtomicPath(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
-    if close:
-        plt.close(fig)
+    try:
+        with AtomicPath(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
+    finally:  # a failed save must not leak the figure either
+        if close:
+            plt.close(fig)
     return path
 
 

@@ -10,7 +10,12 @@ import subprocess
 import tempfile
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from types import TracebackType
+
+    from feeddrive_mj.scenario import Scenario
 
 #: Root of the source tree (the folder holding models/, reference/ and feeddrive_mj/).
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -45,7 +50,7 @@ def git_revision() -> str:
     return rev or "unknown"
 
 
-def provenance(scenario=None) -> dict[str, Any]:
+def provenance(scenario: Scenario | None = None) -> dict[str, Any]:
     """What produced an output: versions, revision, date and (if given) the scenario."""
     out: dict[str, Any] = {
         "package_versions": package_versions(),
@@ -92,7 +97,7 @@ class AtomicPath:
     file is removed and ``path`` is left untouched.
     """
 
-    def __init__(self, path: str | Path, suffix: str | None = None):
+    def __init__(self, path: str | Path, suffix: str | None = None) -> None:
         self.path = Path(path)
         self.suffix = suffix if suffix is not None else self.path.suffix
         self.tmp: Path | None = None
@@ -106,7 +111,12 @@ class AtomicPath:
         self.tmp = Path(tmp)
         return self.tmp
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         assert self.tmp is not None
         if exc_type is None:
             os.chmod(self.tmp, _umask_mode())

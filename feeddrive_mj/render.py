@@ -2,7 +2,7 @@
 
 >>> from feeddrive_mj.render import render_video
 >>> render_video("cycloidal-v0.04", "out/v004.mp4")            # doctest: +SKIP
-{'path': 'out/v004.mp4', 'frames': 361, 'fps': 30, 'magnification': 5000.0, ...}
+{'path': 'out/v004.mp4', 'frames': 361, 'fps': 30, 'magnification': 1000.0, ...}
 
 What a frame shows (docs/video.md):
 
@@ -890,7 +890,8 @@ def render_video(
     Parameters
     ----------
     scenario : Scenario, preset name or TOML path
-        The run to show (ignored for the physics when ``result`` is given, except for its name).
+        The run to show; ignored when ``result`` is given (the video, its title and its
+        provenance then describe ``result.scenario``).
     out : path
         ``FILE.mp4`` or ``FILE.gif``. Written to a temporary name beside it and renamed on
         success; nothing is left under either name on failure or KeyboardInterrupt.
@@ -940,6 +941,7 @@ def render_video(
         from feeddrive_mj.runner import run
 
         result = run(scenario, engine="both")
+    sc = result.scenario  # resolved: ``scenario`` may be a preset name or a path
     with VideoRenderer(result, wh, magnify=magnify, fps=fps_i, speed=speed, camera=camera) as vr:
         bar = tqdm(
             total=vr.n_frames,
@@ -951,8 +953,8 @@ def render_video(
         )
         try:
             meta = {
-                "title": f"feeddrive-mj: {scenario.name}",
-                "comment": json.dumps(provenance(scenario), sort_keys=True),
+                "title": f"feeddrive-mj: {sc.name}",
+                "comment": json.dumps(provenance(sc), sort_keys=True),
             }
             with VideoWriter(path, wh, fps_i, meta) as writer:
                 for frame in vr.frames():

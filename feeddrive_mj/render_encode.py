@@ -148,13 +148,20 @@ class VideoWriter:
 
     def __enter__(self) -> VideoWriter:
         self._log = tempfile.TemporaryFile()
-        self._proc = subprocess.Popen(
-            ffmpeg_command(self.tmp, self.size, self.fps, self.metadata),
-            stdin=subprocess.PIPE,
-            stdout=subprocess.DEVNULL,
-            stderr=self._log,
-            start_new_session=True,  # a Ctrl-C in the terminal reaches Python, not ffmpeg
-        )
+        try:
+            self._proc = subprocess.Popen(
+                ffmpeg_command(self.tmp, self.size, self.fps, self.metadata),
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=self._log,
+                start_new_session=True,  # a Ctrl-C in the terminal reaches Python, not ffmpeg
+            )
+        except BaseException as exc:  # __exit__ does not run when __enter__ raises
+            self._log.close()
+            self._log = None
+            if isinstance(exc, OSError):
+                raise EncoderError(f"cannot start ffmpeg: {exc}") from None
+            raise
         return self
 
     def write(self, frame: np.ndarray) -> None:

@@ -21,7 +21,7 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from feeddrive_mj import claims as claims_mod
 from feeddrive_mj.compare import AFTER_STOP_SHORT, agreement, peaks, tracking_error
@@ -76,8 +76,14 @@ README_END = "<!-- claims:end -->"
 # --------------------------------------------------------------------------------------------
 
 
-def progress_printer(start: float, stream=None) -> Callable[[Scenario, str, float], None]:
-    """An ``on_done`` callback for :func:`runner.run_many`: one line per finished run."""
+def progress_printer(
+    start: float, stream: TextIO | None = None
+) -> Callable[[Scenario, str, float], None]:
+    """An ``on_done`` callback for :func:`runner.run_many`: one line per finished run.
+
+    ``start`` is the job's ``time.perf_counter()`` at its start [s]; lines go to ``stream``
+    (default: stderr).
+    """
 
     def on_done(scenario: Scenario, engine: str, wall: float) -> None:
         print(

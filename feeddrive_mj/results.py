@@ -13,11 +13,14 @@ import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from feeddrive_mj.scenario import Scenario, Units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Signal name -> (description, dimension). Dimensions are turned into the scenario's unit labels
 #: by :func:`unit_label`. Order = CSV column order.
@@ -41,6 +44,9 @@ SIGNALS: dict[str, tuple[str, str]] = {
 
 #: Signals with a static equilibrium value (the deflections and the loads).
 EQUILIBRIUM_KEYS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
+
+#: Signals of :meth:`Response.plot` and :meth:`RunResult.plot` (``response.png``), in axis order.
+PLOT_SIGNALS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
 
 #: Symbols for plot labels (matplotlib mathtext).
 SYMBOLS: dict[str, str] = {
@@ -168,7 +174,7 @@ class Response:
             raise ValueError(f"{path}: missing column {missing[0]!r}")
         return cls(engine, cols["t"], {k: cols[k] for k in SIGNALS}, units or Units())
 
-    def plot(self, names: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")):
+    def plot(self, names: tuple[str, ...] = PLOT_SIGNALS) -> Figure:
         """Plot signals against time, one axis per signal; returns the matplotlib figure."""
         from feeddrive_mj.plots import plot_responses
 
@@ -240,7 +246,7 @@ class RunResult:
             written["response.png"] = save_response_figure(self, out / "response.png")
         return written
 
-    def plot(self, names: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")):
+    def plot(self, names: tuple[str, ...] = PLOT_SIGNALS) -> Figure:
         """Overlay the engines; returns the matplotlib figure."""
         from feeddrive_mj.plots import plot_responses
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -132,28 +132,26 @@ def run_many(
     scs = list(scenarios)
     jobs = [Job(sc, e) for sc in scs for e in engines]
     n = processes or min(len(jobs), os.cpu_count() or 1)
-    outs: dict[tuple[int, str], tuple[dict[str, Any], float]] = {}
+    outs: list[tuple[dict[str, Any], float]] = [({}, 0.0)] * len(jobs)  # by job index
     if n <= 1:
         for i, job in enumerate(jobs):
-            outs[(i // len(engines), job.engine)] = job()
+            outs[i] = job()
             if on_done:
-                on_done(job.scenario, job.engine, outs[(i // len(engines), job.engine)][1])
+                on_done(job.scenario, job.engine, outs[i][1])
     else:
         import multiprocessing as mp
 
         with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork")) as pool:
             futures = {pool.submit(_call, job): i for i, job in enumerate(jobs)}
-            from concurrent.futures import as_completed
-
             for fut in as_completed(futures):
                 i = futures[fut]
-                job = jobs[i]
-                outs[(i // len(engines), job.engine)] = fut.result()
+                outs[i] = fut.result()
                 if on_done:
-                    on_done(job.scenario, job.engine, outs[(i // len(engines), job.engine)][1])
+                    on_done(jobs[i].scenario, jobs[i].engine, outs[i][1])
     results = []
     for k, sc in enumerate(scs):
-        responses = {e: Response.from_engine(e, outs[(k, e)][0], sc.units) for e in engines}
-        timings = {e: outs[(k, e)][1] for e in engines}
+        mine = dict(zip(engines, outs[k * len(engines) : (k + 1) * len(engines)], strict=True))
+        responses = {e: Response.from_engine(e, out, sc.units) for e, (out, _) in mine.items()}
+        timings = {e: dt for e, (_, dt) in mine.items()}
         results.append(RunResult(sc, responses, timings))
     return results

@@ -37,6 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from feeddrive_mj.motion import PROFILES, MotionProgram
 
 
@@ -302,13 +304,11 @@ class Scenario:
 
     def n_output(self) -> int:
         """Number of output samples, t = 0 .. t_end inclusive."""
-        return int(math.floor(self.simulation.t_end / self.output_step() + 1e-9)) + 1
+        return grid_size(self.simulation.t_end, self.output_step())
 
-    def times(self):
+    def times(self) -> np.ndarray:
         """The uniform output grid ``k * output_step``, built by multiplication [time]."""
-        import numpy as np
-
-        return np.arange(self.n_output(), dtype=float) * self.output_step()
+        return uniform_grid(self.simulation.t_end, self.output_step())
 
     def replace(self, **sections: Any) -> Scenario:
         """A copy with sections replaced; keyword ``machine={'M': 0.1}`` updates single keys.
@@ -353,6 +353,32 @@ class Scenario:
                 lines.append(line)
             lines.append("")
         return "\n".join(lines)
+
+
+def grid_size(t_end: float, step: float) -> int:
+    """Number of points ``k * step`` in [0, t_end] (t_end counts within 1e-9 of a step).
+
+    Parameters
+    ----------
+    t_end : float
+        Last time of the grid [time].
+    step : float
+        Grid spacing [time].
+    """
+    return int(math.floor(t_end / step + 1e-9)) + 1
+
+
+def uniform_grid(t_end: float, step: float) -> np.ndarray:
+    """The grid ``k * step``, k = 0 .. grid_size - 1, built by multiplication [time].
+
+    Parameters
+    ----------
+    t_end : float
+        Last time of the grid [time].
+    step : float
+        Grid spacing [time].
+    """
+    return np.arange(grid_size(t_end, step), dtype=float) * step
 
 
 def _toml_value(v: Any) -> str:

@@ -48,11 +48,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from feeddrive_mj.model import CALLBACK_LOCK, build_model
+from feeddrive_mj.model import CALLBACK_LOCK, JOINTS, build_model
 from feeddrive_mj.motion import MotionProgram, Piece
 from feeddrive_mj.physics import FeedDrive
 from feeddrive_mj.results import EQUILIBRIUM_KEYS, SIGNALS
-from feeddrive_mj.scenario import Scenario
+from feeddrive_mj.scenario import Scenario, uniform_grid
 
 #: Coordinates free while the table is held (all joints but ``s``).
 FREE_JOINTS = ("h5", "h3", "theta_B", "h1", "phi")
@@ -127,8 +127,8 @@ class _Engine:
         self.fd = FeedDrive(self.model, self.data)
         m = self.model
         self.mu = float(m.numeric("mu").data[0])
-        self.q = {n: self.fd.qpos_index(n) for n in ("h5", "h3", "theta_B", "s", "h1", "phi")}
-        self.v = {n: self.fd.dof_index(n) for n in ("h5", "h3", "theta_B", "s", "h1", "phi")}
+        self.q = {n: self.fd.qpos_index(n) for n in JOINTS}
+        self.v = {n: self.fd.dof_index(n) for n in JOINTS}
         self.free_q = np.array([self.q[n] for n in FREE_JOINTS])
         self.free_v = np.array([self.v[n] for n in FREE_JOINTS])
         self.i_table = int(m.body("table").id)
@@ -195,6 +195,11 @@ class _Engine:
         return callback
 
     # ------------------------------------------------------------------ equilibrium
+    def _perturbations(self) -> np.ndarray:
+        """Central-difference steps of the free coordinates (FREE_JOINTS order) [length, rad]."""
+        L = self.machine.L
+        return np.array([1e-6 * L, 1e-6 * L, 1e-6, 1e-6 * L, 1e-6])  # h5 h3 thB h1 phi
+
     def _qacc_free(self) -> np.ndarray:
         mujoco.mj_forward(self.model, self.data)
         return self.data.qacc[self.free_v].copy()
@@ -212,8 +217,7 @@ class _Engine:
         d.qvel[:] = 0.0
         d.qpos[self.q["s"]] = s
         d.time = 0.0
-        L = self.machine.L
-        steps = np.array([1e-6 * L, 1e-6 * L, 1e-6, 1e-6 * L, 1e-6])  # h5 h3 thB h1 phi
+        steps = self._perturbations()
         r = self._qacc_free()
         best = (d.qpos.copy(), float(np.max(np.abs(r))))
         for _ in range(max_iter):
@@ -231,7 +235,7 @@ class _Engine:
             res = float(np.max(np.abs(r)))
             if res < best[1]:
                 best = (d.qpos.copy(), res)
-            elif res >= best[1]:  # no further progress: machine precision reached
+            else:  # no further progress: machine precision reached
                 break
         d.qpos[:] = best[0]
         self._qacc_free()
@@ -251,8 +255,7 @@ class _Engine:
         """
         qpos0, _ = self.equilibrium(s)
         d, n = self.data, len(FREE_JOINTS)
-        L = self.machine.L
-        dq = np.array([1e-6 * L, 1e-6 * L, 1e-6, 1e-6 * L, 1e-6])
+        dq = self._perturbations()
         dv = dq * self.machine.natural_frequency_bound()
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
@@ -565,6 +568,13 @@ def static_equilibrium(scenario: Scenario, s: float) -> dict[str, float]:
 def linear_modes(scenario: Scenario, s: float) -> list[dict[str, Any]]:
     """Oscillatory modes of the linearization about the static equilibrium, table held at s.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        Machine and cutting force.
+    s : float
+        Position of A along the base, held [length].
+
     Returns
     -------
     list of dict
@@ -631,8 +641,7 @@ def free_vibration(
     dt_out = scenario.output_step() if output_step is None else output_step
     h_target = scenario.timestep()
     substeps = max(1, round(dt_out / h_target))
-    n = int(math.floor(t_end / dt_out + 1e-9)) + 1
-    times = np.arange(n, dtype=float) * dt_out
+    times = uniform_grid(t_end, dt_out)
     engine = _Engine(scenario, diagnostics=diagnostics)
     with control_callback(engine.callback):
         engine.equilibrium(s)
@@ -641,10 +650,8 @@ def free_vibration(
         current = fd.paper_state()
         current["phi"] = fd.relative_rotation()
         current["phi_dot"] = fd.relative_rotation_rate()
-        values = {key: current[key] + off for key, off in initial.items()}
-        if "theta_M" in values and "theta_B" not in values:
-            values["theta_B"] = current["theta_B"]
-        fd.set_coordinates(**values)
+        # theta_M (theta_M_dot) is converted with the new or current theta_B (its rate)
+        fd.set_coordinates(**{key: current[key] + off for key, off in initial.items()})
         engine.set_hold()
         rec, diag, n_steps, _ = engine.run(times, substeps, None, diagnostics)
     out: dict[str, Any] = {

@@ -52,6 +52,8 @@ integrator), :class:`ReferenceDivergenceError`. Imports numpy, scipy and the eng
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -117,7 +119,7 @@ EQUILIBRIUM_KEYS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
 
 
 def static_equilibrium(
-    scenario: Scenario, s: float, variant: str = "corrected", fixes=None
+    scenario: Scenario, s: float, variant: str = "corrected", fixes: Iterable[str] | None = None
 ) -> dict[str, float]:
     """Static equilibrium with the table held at ``s``.
 
@@ -143,8 +145,8 @@ def static_equilibrium(
 
 
 def linear_modes(
-    scenario: Scenario, s: float, variant: str = "corrected", fixes=None
-) -> list[dict]:
+    scenario: Scenario, s: float, variant: str = "corrected", fixes: Iterable[str] | None = None
+) -> list[dict[str, float]]:
     """Oscillatory modes of the linearization about the static equilibrium at ``s``.
 
     Parameters
@@ -169,8 +171,11 @@ def linear_modes(
 
 
 def simulate(
-    scenario: Scenario, variant: str = "corrected", rtol: float | None = None, fixes=None
-) -> dict:
+    scenario: Scenario,
+    variant: str = "corrected",
+    rtol: float | None = None,
+    fixes: Iterable[str] | None = None,
+) -> dict[str, Any]:
     """Run the reference on a scenario: the engine contract of docs/architecture.md.
 
     Starts from the static equilibrium at ``s_start`` and integrates piecewise between the

@@ -35,7 +35,7 @@ def nrmse(x: np.ndarray, ref: np.ndarray) -> float:
 
 def rk4_integrate(
     model: ReferenceModel,
-    y0,
+    y0: np.ndarray,
     t_end: float,
     dt: float,
     every: int = 1,

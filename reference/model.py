@@ -24,9 +24,12 @@ Imports: numpy, scipy and the engine-neutral input modules only (never mujoco).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from feeddrive_mj.motion import MotionProgram
@@ -83,7 +86,7 @@ SECOND_ORDER_FIXES = frozenset(ERRATA_FIXES) - FIRST_ORDER_FIXES
 ALL_FIXES = frozenset(ERRATA_FIXES)
 
 
-def check_fixes(variant: str, fixes=None) -> frozenset[str]:
+def check_fixes(variant: str, fixes: Iterable[str] | None = None) -> frozenset[str]:
     """Validate a set of erratum fixes for a variant.
 
     Parameters
@@ -254,7 +257,9 @@ class ReferenceModel:
     a pure function of its arguments.
     """
 
-    def __init__(self, scenario: Scenario, variant: str = "corrected", fixes=None) -> None:
+    def __init__(
+        self, scenario: Scenario, variant: str = "corrected", fixes: Iterable[str] | None = None
+    ) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant: {variant!r} is not one of {', '.join(VARIANTS)}")
         self.fixes = check_fixes(variant, fixes)
@@ -295,7 +300,15 @@ class ReferenceModel:
         return np.concatenate([q, q * self.omega_bound])
 
     # ------------------------------------------------------------------ per-instant solve
-    def solve(self, y, s, V, acc, sigma, trig=math):
+    def solve(
+        self,
+        y: ArrayLike,
+        s: ArrayLike,
+        V: ArrayLike,
+        acc: ArrayLike,
+        sigma: ArrayLike,
+        trig: ModuleType = math,
+    ) -> tuple:
         """Accelerations, thrust and normal load at one instant (or at many: arrays).
 
         Parameters
@@ -515,13 +528,13 @@ class ReferenceModel:
     # ------------------------------------------------------------------ integration
     def integrate(
         self,
-        y0,
-        t_eval,
+        y0: ArrayLike,
+        t_eval: ArrayLike,
         *,
         t0: float = 0.0,
         segments: tuple[Segment, ...] | None = None,
         rtol: float | None = None,
-        atol=None,
+        atol: float | ArrayLike | None = None,
         stats: dict | None = None,
     ) -> np.ndarray:
         """Integrate from ``y0`` at ``t0`` and sample the state at ``t_eval``.

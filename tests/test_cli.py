@@ -93,6 +93,22 @@ def test_usage_errors_exit_2() -> None:
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("run",), "--out"),
+        (("bogus",), "invalid choice"),
+        (("reproduce", "--jobs", "0"), "--jobs"),
+        (("reproduce", "--jobs", "x"), "--jobs"),
+    ],
+)
+def test_usage_errors_are_one_line(args: tuple[str, ...], fragment: str) -> None:
+    """argparse's own errors follow the CLI's rule too: one line, exit 2, no usage block."""
+    proc = feeddrive(*args)
+    assert proc.returncode == 2
+    assert_one_line_error(proc, fragment, "--help")
+
+
 def test_run_writes_csv_summary_and_plot(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = feeddrive("run", "--preset", "cycloidal-v0.04", "--out", str(out))
@@ -115,22 +131,16 @@ def test_run_writes_csv_summary_and_plot(tmp_path: Path) -> None:
 
 def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None:
     out = tmp_path / "run"
+    # a 2000-time-unit window: the engines need well over 10 s, so the interrupt at 2 s always
+    # lands inside them, however fast or loaded the machine
+    path = write_scenario(tmp_path, "t_end = 60.0\n", "t_end = 2000.0\n")
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "feeddrive_mj.cli",
-            "run",
-            "--preset",
-            "cycloidal-v0.01",
-            "--out",
-            str(out),
-        ],
+        [sys.executable, "-m", "feeddrive_mj.cli", "run", str(path), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.0)  # inside the engine runs (each takes longer than this)
+    time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode != 0

@@ -123,6 +123,20 @@ def test_parse_size_and_default_speed():
     assert default_speed(120.0) == 10.0
 
 
+def test_an_encoder_that_cannot_start_is_an_encoder_error(tmp_path, monkeypatch):
+    from feeddrive_mj import render_encode
+
+    monkeypatch.setattr(
+        render_encode, "ffmpeg_command", lambda *a, **k: [str(tmp_path / "no-such-ffmpeg")]
+    )
+    writer = render_encode.VideoWriter(tmp_path / "clip.mp4", (64, 64), 10)
+    with pytest.raises(render_encode.EncoderError, match="^cannot start ffmpeg"):
+        with writer:
+            pass  # pragma: no cover
+    assert writer._log is None, "the ffmpeg log file was left open"
+    assert not list(tmp_path.iterdir())
+
+
 # ------------------------------------------------------------------------------ rendering
 def test_frames_are_not_blank_and_are_deterministic(backend, result):
     with VideoRenderer(result, SIZE, fps=FPS) as vr:
@@ -293,6 +307,27 @@ def test_gif_output(backend, result, tmp_path):
     frames = iio.imread(out, index=None)
     assert frames.shape[0] == facts["frames"] == 26
     assert frames.shape[1:3] == (90, 160)
+
+
+def test_preset_name_with_a_result_is_titled_by_the_rendered_run(backend, result, tmp_path):
+    # A preset name (a str, as in the docs' first example) once crashed on `scenario.name`
+    # after the whole video had been rendered.
+    import imageio_ffmpeg
+
+    out = tmp_path / "named.mp4"
+    render_video(
+        "cycloidal-v0.04", out, size=(160, 90), fps=5, speed=6.0, result=result, progress=False
+    )
+    assert list(tmp_path.iterdir()) == [out]
+    tags = _ffmetadata(imageio_ffmpeg.get_ffmpeg_exe(), out)
+    assert f"title=feeddrive-mj: {result.scenario.name}" in tags
+
+
+def _ffmetadata(ffmpeg: str, path) -> str:
+    import subprocess
+
+    cmd = [ffmpeg, "-v", "error", "-i", str(path), "-f", "ffmetadata", "-"]
+    return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
 
 
 @pytest.mark.parametrize("error", [RuntimeError("render failed"), KeyboardInterrupt()])

@@ -124,3 +124,16 @@ def test_plots_carry_symbols_and_units() -> None:
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_failed_figure_save_closes_the_figure(tmp_path) -> None:
+    """save_figure closes the figure even when saving fails, and leaves no file behind."""
+    import matplotlib.pyplot as plt
+
+    from feeddrive_mj.plots import save_figure
+
+    fig = plt.figure()
+    with pytest.raises(ValueError):
+        save_figure(fig, tmp_path / "f.nosuchformat")
+    assert fig.number not in plt.get_fignums()
+    assert list(tmp_path.iterdir()) == []
