@@ -258,37 +258,34 @@ def test_modes_heavy_base(variant):
         assert abs(z - zeta) < FREQ_TOL * 10 * zeta, f"{variant}: zeta {z} vs {zeta}"
 
 
+def _free_decay_error(variant, machine, coord, delta, t, omega, zeta):
+    """Largest |coordinate - closed-form damped decay| / delta after a release by ``delta``
+    of state component ``coord`` from the static equilibrium, table held at s = 0.4."""
+    model = ReferenceModel(paper().replace(machine=machine), variant)
+    y0 = model.static_state(0.4)
+    y0[coord] += delta
+    Y = model.integrate(y0, t, segments=hold_segments(0.4), rtol=1e-12)
+    want = damped(t, omega, zeta, delta)
+    return np.abs(Y[coord] - y0[coord] + delta - want).max() / delta
+
+
 @pytest.mark.parametrize("variant", reference.VARIANTS)
 def test_free_base_heave_light_table(variant):
-    sc = paper().replace(machine=light_table_machine())
-    mc = sc.machine
-    model = ReferenceModel(sc, variant)
-    y0 = model.static_state(0.4)
-    delta = 1e-6 * mc.L
-    y0[1] += delta
-    t = np.linspace(0.0, 30.0, 601)
-    Y = model.integrate(y0, t, segments=hold_segments(0.4), rtol=1e-12)
+    mc = paper().replace(machine=light_table_machine()).machine
     omega = math.sqrt(2 * mc.k2 / mc.m)
     zeta = mc.c2 / math.sqrt(2 * mc.k2 * mc.m)
-    want = damped(t, omega, zeta, delta)
-    err = np.abs(Y[1] - y0[1] + delta - want).max() / delta
+    t = np.linspace(0.0, 30.0, 601)
+    err = _free_decay_error(variant, light_table_machine(), 1, 1e-6 * mc.L, t, omega, zeta)
     assert err < LIMIT_TOL, f"{variant}: base heave differs from closed form by {err:.2e}"
 
 
 @pytest.mark.parametrize("variant", reference.VARIANTS)
 def test_free_table_heave_heavy_base(variant):
-    sc = paper().replace(machine=heavy_base_machine())
-    mc = sc.machine
-    model = ReferenceModel(sc, variant)
-    y0 = model.static_state(0.4)
-    delta = 1e-7 * mc.L
-    y0[0] += delta
-    t = np.linspace(0.0, 10.0, 1001)
-    Y = model.integrate(y0, t, segments=hold_segments(0.4), rtol=1e-12)
+    mc = paper().replace(machine=heavy_base_machine()).machine
     omega = math.sqrt(2 * mc.k1 / mc.M)
     zeta = mc.c1 / math.sqrt(2 * mc.k1 * mc.M)
-    want = damped(t, omega, zeta, delta)
-    err = np.abs(Y[0] - y0[0] + delta - want).max() / delta
+    t = np.linspace(0.0, 10.0, 1001)
+    err = _free_decay_error(variant, heavy_base_machine(), 0, 1e-7 * mc.L, t, omega, zeta)
     assert err < LIMIT_TOL, f"{variant}: table heave differs from closed form by {err:.2e}"
 
 
