@@ -86,7 +86,9 @@ from feeddrive_reference.errata import (
     check_fixes,
 )
 from feeddrive_reference.integration import (
+    DEFAULT_INTEGRATOR,
     DEFAULT_RTOL,
+    INTEGRATORS,
     METHOD,
     ReferenceDivergenceError,
     ReferenceModel,
@@ -101,10 +103,12 @@ from feeddrive_mj.inputs.validate import RTOL_RANGE
 
 __all__ = [
     "ALL_FIXES",
+    "DEFAULT_INTEGRATOR",
     "DEFAULT_RTOL",
     "EQUILIBRIUM_KEYS",
     "ERRATA_FIXES",
     "FIRST_ORDER_FIXES",
+    "INTEGRATORS",
     "METHOD",
     "SECOND_ORDER_FIXES",
     "SIGNALS",
@@ -181,6 +185,7 @@ def simulate(
     rtol: float | None = None,
     fixes: Iterable[str] | None = None,
     compiled: bool | None = None,
+    integrator: str | None = None,
 ) -> EngineOutput:
     """Run the reference on a scenario: the engine contract of :mod:`feeddrive_mj.contract`.
 
@@ -204,6 +209,11 @@ def simulate(
         (``False``); bit-identical results. Default: compiled when numba is installed
         (:class:`ReferenceModel`). ``info["rhs"]`` records which the segments used (a program
         piece the kernels do not evaluate runs on the Python path: ``"numba+python"``).
+    integrator : str, optional
+        ``"cyrk"`` (CyRK's compiled DOP853) or ``"scipy"`` (``solve_ivp``'s), the same method,
+        tolerances and error norm (:data:`INTEGRATORS`); default
+        ``scenario.simulation.reference_integrator`` or :data:`DEFAULT_INTEGRATOR` (SciPy's
+        where CyRK does not import, said once). ``info["integrator"]`` records which ran.
 
     Returns
     -------
@@ -223,7 +233,9 @@ def simulate(
         rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
-    model = ReferenceModel(scenario, variant, fixes, compiled=compiled)
+    if integrator is None:
+        integrator = getattr(scenario.simulation, "reference_integrator", None)
+    model = ReferenceModel(scenario, variant, fixes, compiled=compiled, integrator=integrator)
     prog = scenario.program()
     y0 = model.static_state(prog.s_start)
     eq_start = model.static_equilibrium(prog.s_start)
@@ -236,7 +248,8 @@ def simulate(
     info = {
         "engine": "reference",
         "variant": variant,
-        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
+        "solver": f"{_SOLVERS[stats['integrator']]}, piecewise between breakpoints",
+        "integrator": stats["integrator"],
         "rhs": stats["rhs"],
         "rtol": float(rtol),
         "atol": {k: float(x) for k, x in zip(STATE_NAMES, atol, strict=True)},
@@ -254,6 +267,14 @@ def simulate(
         "equilibrium_end": eq_end,
         "info": info,
     }
+
+
+#: What info["solver"] names for each integrator (and their mix, when a piece fell back).
+_SOLVERS = {
+    "cyrk": f"CyRK {METHOD} (compiled)",
+    "scipy": f"scipy.integrate.solve_ivp({METHOD})",
+    "cyrk+scipy": f"CyRK {METHOD} (compiled) and scipy.integrate.solve_ivp({METHOD})",
+}
 
 
 def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:

@@ -3,10 +3,12 @@
 :class:`ReferenceModel` holds one machine and one variant of the equations
 (:mod:`feeddrive_reference.equations`; ``"as-printed"`` or ``"corrected"``, see
 :data:`~feeddrive_reference.errata.VARIANTS`) and integrates them with
-``scipy.integrate.solve_ivp`` segment by segment: a
-:class:`~feeddrive_reference.segments.Segment` is an interval on which the motion program is
-one analytic expression, so that no step straddles a breakpoint. The right-hand side is the
-numba-compiled one (:mod:`feeddrive_reference.compiled`) or, selectable, the pure-Python
+DOP853 segment by segment: a :class:`~feeddrive_reference.segments.Segment` is an interval on
+which the motion program is one analytic expression, so that no step straddles a breakpoint.
+Two integrators (:data:`INTEGRATORS`), the same method with the same tolerances and error
+norm: CyRK's compiled DOP853 (``"cyrk"``, the default: :mod:`feeddrive_reference.cyrk`) and
+SciPy's ``solve_ivp`` (``"scipy"``). The right-hand side is the numba-compiled one
+(:mod:`feeddrive_reference.compiled`) or, on the SciPy path and selectable, the pure-Python
 :meth:`ReferenceModel.rhs` that defines it.
 
 State vector (paper frame, scenario units; :data:`~feeddrive_reference.equations.STATE_NAMES`)::
@@ -26,6 +28,7 @@ from typing import Any
 
 import numpy as np
 from feeddrive_reference import compiled as compiled_rhs
+from feeddrive_reference import cyrk
 from feeddrive_reference.equations import Parameters, Solved, as_printed, corrected
 from feeddrive_reference.errata import check_fixes, check_variant
 from feeddrive_reference.segments import (
@@ -35,13 +38,14 @@ from feeddrive_reference.segments import (
     segment_indices,
 )
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
 from feeddrive_mj.inputs.scenario import Scenario
 
 __all__ = [
+    "DEFAULT_INTEGRATOR",
     "DEFAULT_RTOL",
+    "INTEGRATORS",
     "METHOD",
     "ReferenceDivergenceError",
     "ReferenceModel",
@@ -62,6 +66,25 @@ DEFAULT_RTOL = 3e-13
 
 #: Integration method (8th order Dormand-Prince with 7th order dense output).
 METHOD = "DOP853"
+
+#: The integrators of :data:`METHOD`: CyRK's compiled one and SciPy's ``solve_ivp``.
+INTEGRATORS = ("cyrk", "scipy")
+
+#: The default integrator; SciPy's where CyRK or numba does not import (said once on stderr).
+DEFAULT_INTEGRATOR = "cyrk"
+
+
+def check_integrator(integrator: str | None) -> str:
+    """The integrator to use: ``integrator`` checked, or the default that is available."""
+    if integrator is None:
+        if compiled_rhs.kernels() is not None and cyrk.available():
+            return DEFAULT_INTEGRATOR
+        return "scipy"
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator: must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    if integrator == "cyrk" and not (compiled_rhs.kernels() is not None and cyrk.available()):
+        raise ValueError("integrator: cyrk needs CyRK and numba (not importable)")
+    return integrator
 
 
 class ReferenceDivergenceError(RuntimeError):
@@ -90,8 +113,13 @@ class ReferenceModel:
     compiled : bool, optional
         Integrate (and solve the statics) with the numba-compiled right-hand side
         (:mod:`feeddrive_reference.compiled`: the same functions, compiled; bit-identical
-        results) or, ``False``, with the pure-Python :meth:`rhs`. Default: compiled when numba
-        is installed (if not, the Python path, said once on stderr).
+        results) or, ``False``, with the pure-Python :meth:`rhs` (SciPy's integrator only).
+        Default: compiled when numba is installed (if not, the Python path, said once on
+        stderr).
+    integrator : str, optional
+        ``"cyrk"`` or ``"scipy"`` (:data:`INTEGRATORS`); default :data:`DEFAULT_INTEGRATOR`
+        when CyRK and numba import, else ``"scipy"``. A piece the kernels do not evaluate
+        runs on SciPy with the Python right-hand side (``info["rhs"]`` says so).
 
     Notes
     -----
@@ -105,6 +133,7 @@ class ReferenceModel:
         variant: str = "corrected",
         fixes: Iterable[str] | None = None,
         compiled: bool | None = None,
+        integrator: str | None = None,
     ) -> None:
         self.variant = check_variant(variant)
         self.fixes = check_fixes(variant, fixes)
@@ -119,7 +148,9 @@ class ReferenceModel:
         if compiled and not available:
             raise ValueError("compiled: the compiled right-hand side needs numba (not installed)")
         self.compiled = available
-        self._fix_flags = compiled_rhs.fix_flags(self.fixes)
+        if compiled is False and integrator == "cyrk":
+            raise ValueError("integrator: cyrk calls the compiled right-hand side (compiled=False)")
+        self.integrator = check_integrator("scipy" if compiled is False else integrator)
 
     @property
     def rhs_path(self) -> str:
@@ -200,10 +231,14 @@ class ReferenceModel:
         kern = compiled_rhs.kernels() if self.compiled else None
         if kern is None or not compiled_rhs.supports(segment.piece):
             return self.rhs, (segment,)
-        data = compiled_rhs.segment_data(self.params, segment.piece, segment.sigma)
-        if self.variant == "corrected":
-            return functools.partial(kern.corrected, data), ()
-        return functools.partial(kern.as_printed, data, self._fix_flags), ()
+        buf = self.segment_buffer(segment)
+        fun = kern.corrected if self.variant == "corrected" else kern.as_printed
+        return functools.partial(fun, compiled_rhs.record_of(buf), buf), ()
+
+    def segment_buffer(self, segment: Segment) -> np.ndarray:
+        """The compiled kernels' buffer for ``segment`` (:func:`compiled.segment_data`)."""
+        fixes = self.fixes if self.variant != "corrected" else ()
+        return compiled_rhs.segment_data(self.params, segment.piece, segment.sigma, fixes)
 
     # ------------------------------------------------------------------ integration
     def integrate(
@@ -220,7 +255,8 @@ class ReferenceModel:
         """Integrate from ``y0`` at ``t0`` and sample the state at ``t_eval``.
 
         Integrates segment by segment (never across a breakpoint of the program) with
-        ``scipy.integrate.solve_ivp`` (:data:`METHOD`) and its dense output at ``t_eval``.
+        :data:`METHOD` (CyRK's or ``scipy.integrate.solve_ivp``, :attr:`integrator`) and its
+        dense output at ``t_eval``.
 
         Parameters
         ----------
@@ -238,8 +274,9 @@ class ReferenceModel:
         atol : float or array, optional
             Absolute tolerance [state units]; default ``rtol * self.scales()``.
         stats : dict, optional
-            If given, receives ``nfev``, ``segments`` (number integrated) and ``rhs`` (the
-            paths the segments used: ``numba``, ``python`` or ``numba+python``).
+            If given, receives ``nfev``, ``segments`` (number integrated), ``rhs`` (the
+            paths the segments used: ``numba``, ``python`` or ``numba+python``) and
+            ``integrator`` (``cyrk``, ``scipy`` or ``cyrk+scipy``).
 
         Returns
         -------
@@ -262,7 +299,7 @@ class ReferenceModel:
         y = self._initial_state(y0, t0)
         t = float(t0)
         t_last = float(t_eval[-1])
-        done: list[tuple[int, str]] = []  # (nfev, right-hand side) per integrated segment
+        done: list[tuple[int, str, str]] = []  # (nfev, rhs, integrator) per integrated segment
         for i, seg in enumerate(segs):
             if seg.t1 <= t and i < len(segs) - 1:
                 continue  # segment entirely before t0
@@ -270,8 +307,8 @@ class ReferenceModel:
             te = t_eval[mask]
             t_stop = min(seg.t1, t_last)
             if t_stop > t:
-                Y, nfev_seg, path = self._integrate_segment(seg, t, t_stop, y, te, rtol, atol)
-                done.append((nfev_seg, path))
+                Y, *record = self._integrate_segment(seg, t, t_stop, y, te, rtol, atol)
+                done.append(tuple(record))
                 out[:, mask] = Y[:, : te.size]
                 y = Y[:, -1].copy()
                 t = t_stop
@@ -280,9 +317,10 @@ class ReferenceModel:
             if t >= t_last:
                 break
         if stats is not None:
-            stats["nfev"] = int(sum(n for n, _ in done))
+            stats["nfev"] = int(sum(n for n, _, _ in done))
             stats["segments"] = len(done)
-            stats["rhs"] = "+".join(sorted({path for _, path in done})) or self.rhs_path
+            stats["rhs"] = "+".join(sorted({path for _, path, _ in done})) or self.rhs_path
+            stats["integrator"] = "+".join(sorted({i for _, _, i in done})) or self.integrator
         return out
 
     def _initial_state(self, y0: ArrayLike, t0: float) -> np.ndarray:
@@ -304,13 +342,18 @@ class ReferenceModel:
         te: np.ndarray,
         rtol: float,
         atol: Any,
-    ) -> tuple[np.ndarray, int, str]:
-        """One ``solve_ivp`` call on ``[t, t_stop]`` within ``seg``, sampled at ``te``.
+    ) -> tuple[np.ndarray, int, str, str]:
+        """One integration on ``[t, t_stop]`` within ``seg``, sampled at ``te``.
 
         Returns the states at ``te`` followed by the state at ``t_stop`` (once, when ``te``
-        ends there), the number of RHS calls and the right-hand side (``numba``, ``python``).
+        ends there), the number of RHS calls, the right-hand side (``numba``, ``python``) and
+        the integrator (``cyrk``, ``scipy``).
         """
         grid = te if te.size and te[-1] == t_stop else np.append(te, t_stop)
+        if self.integrator == "cyrk" and compiled_rhs.supports(seg.piece):
+            return self._integrate_cyrk(seg, t, t_stop, y, grid, rtol, atol)
+        from scipy.integrate import solve_ivp  # the SciPy path only: its import costs a second
+
         fun, args = self.segment_rhs(seg)
         sol = solve_ivp(
             fun, (t, t_stop), y, method=METHOD, t_eval=grid, args=args or None, rtol=rtol,
@@ -318,11 +361,39 @@ class ReferenceModel:
         )  # fmt: skip
         if sol.status != 0 or sol.y.shape[1] != grid.size or not np.isfinite(sol.y).all():
             t_fail = float(sol.t[-1]) if len(sol.t) else t  # a list when it fails early
-            raise ReferenceDivergenceError(
-                f"reference ({self.variant}): scenario {self.scenario.name!r} diverged "
-                f"after t = {t_fail:.6g} (segment {t:.6g}..{t_stop:.6g}): {sol.message}"
+            self._diverged(t_fail, t, t_stop, sol.message)
+        return sol.y, sol.nfev, "python" if fun == self.rhs else "numba", "scipy"
+
+    def _integrate_cyrk(
+        self,
+        seg: Segment,
+        t: float,
+        t_stop: float,
+        y: np.ndarray,
+        grid: np.ndarray,
+        rtol: float,
+        atol: Any,
+    ) -> tuple[np.ndarray, int, str, str]:
+        """:meth:`_integrate_segment` with CyRK's DOP853 and the kernel's C callback."""
+        kern = compiled_rhs.kernels()
+        address = kern.corrected_address if self.variant == "corrected" else kern.as_printed_address
+        atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), y.shape)
+        try:
+            Y, _, after = cyrk.solve(
+                address, t, t_stop, y, grid, rtol, atol_arr, self.segment_buffer(seg)
             )
-        return sol.y, sol.nfev, "python" if fun == self.rhs else "numba"
+        except cyrk.CyrkError as exc:
+            self._diverged(t, t, t_stop, str(exc))
+        if not np.isfinite(Y).all():
+            self._diverged(t, t, t_stop, "non-finite state")
+        return Y, int(after[compiled_rhs.NFEV_AT]), "numba", "cyrk"
+
+    def _diverged(self, t_fail: float, t: float, t_stop: float, message: str) -> None:
+        """Raise the one-line divergence error of a failed segment."""
+        raise ReferenceDivergenceError(
+            f"reference ({self.variant}): scenario {self.scenario.name!r} diverged "
+            f"after t = {t_fail:.6g} (segment {t:.6g}..{t_stop:.6g}): {message}"
+        )
 
     # ------------------------------------------------------------------ statics, modes
     def _held_accel(self, s: float) -> Callable[[ArrayLike], np.ndarray]:

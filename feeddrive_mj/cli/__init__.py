@@ -14,7 +14,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 
-from feeddrive_mj.cli.commands import COMMANDS
+from feeddrive_mj.cli.commands import COMMANDS, environment
 from feeddrive_mj.cli.parser import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, build_parser
 
 __all__ = ["COMMANDS", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_INTERRUPTED", "build_parser", "main"]
@@ -54,7 +54,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             args = build_parser().parse_args(argv)
             debug = args.debug
-            status = COMMANDS[args.command](args)
+            with environment(args):
+                status = COMMANDS[args.command](args)
             interrupts.raise_if_pending()
             return status
         except SystemExit:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -12,6 +14,28 @@ from feeddrive_mj.cli.parser import EXIT_FAILED
 
 if TYPE_CHECKING:
     from feeddrive_mj.inputs.scenario import Scenario
+
+
+@contextlib.contextmanager
+def environment(args: argparse.Namespace) -> Iterator[None]:
+    """The command's choices that worker processes inherit through the environment (the
+    reference's integrator, ``--reference-integrator``), set for the command and restored
+    after it."""
+    from feeddrive_mj import engines
+
+    choice = getattr(args, "reference_integrator", None)
+    if choice is None:
+        yield
+        return
+    before = os.environ.get(engines.REFERENCE_INTEGRATOR_ENV)
+    os.environ[engines.REFERENCE_INTEGRATOR_ENV] = choice
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(engines.REFERENCE_INTEGRATOR_ENV, None)
+        else:
+            os.environ[engines.REFERENCE_INTEGRATOR_ENV] = before
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:

@@ -82,6 +82,19 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--engine", choices=engines.CHOICES, default="both")
     p.add_argument("--reference-variant", choices=engines.REFERENCE_VARIANTS, default="corrected")
+    _add_integrator_arg(p)
+
+
+def _add_integrator_arg(p: argparse.ArgumentParser) -> None:
+    from feeddrive_mj import engines
+
+    p.add_argument(
+        "--reference-integrator",
+        choices=engines.REFERENCE_INTEGRATORS,
+        default=None,
+        help="the reference's DOP853: CyRK's compiled one or SciPy's (default: the scenario's "
+        f"simulation.reference_integrator, else cyrk; also ${engines.REFERENCE_INTEGRATOR_ENV})",
+    )
 
 
 def _run(sub) -> None:
@@ -125,6 +138,7 @@ def _reproduce(sub) -> None:
         action="store_true",
         help="skip the M / mu sensitivity runs of the claims (faster)",
     )
+    _add_integrator_arg(p)
 
 
 def _video(sub) -> None:
@@ -222,6 +236,7 @@ def _design(sub) -> None:
     )
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness study")
     p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
+    _add_integrator_arg(p)
 
 
 #: Each command's arguments, in the order ``feeddrive --help`` lists them.

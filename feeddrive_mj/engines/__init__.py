@@ -26,6 +26,8 @@ from collections.abc import Callable, Sequence
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import Engine
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATOR_ENV as REFERENCE_INTEGRATOR_ENV
+from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATORS as REFERENCE_INTEGRATORS
 
 #: The reference's variants (``feeddrive_reference.VARIANTS``; a test keeps the two equal), named
 #: here so that listing the engines loads neither SciPy nor MuJoCo.
@@ -62,6 +64,11 @@ CHOICES = ("reference", "mujoco", "both")
 #: (``native.ENV`` and ``native.CHOICES``; a test keeps them equal).
 MUJOCO_PATHS = ("auto", "native", "python")
 MUJOCO_PATH_ENV = "FEEDDRIVE_MUJOCO_PATH"
+
+#: The reference's integrators (``feeddrive_reference.INTEGRATORS``): chosen by the
+#: environment variable REFERENCE_INTEGRATOR_ENV (``--reference-integrator``), which wins over
+#: a scenario's ``simulation.reference_integrator``; unset, the scenario's or the reference's
+#: default (cyrk).
 
 _CACHE: dict[str, Engine] = {}
 

@@ -7,6 +7,7 @@ an ODE with SciPy, apart from the simulator; this adapter gives it the engine pr
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from typing import Any
 
@@ -14,6 +15,7 @@ import feeddrive_reference
 
 from feeddrive_mj.contract import EngineOutput, LinearSystem
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATOR_ENV
 
 #: The reference's variants ("as-printed", "corrected").
 VARIANTS: tuple[str, ...] = tuple(feeddrive_reference.VARIANTS)
@@ -32,8 +34,10 @@ class ReferenceEngine:
         feeddrive_reference.compiled.kernels()
 
     def simulate(self, scenario: Scenario) -> EngineOutput:
-        """Run the scenario (the engine contract)."""
-        return feeddrive_reference.simulate(scenario, variant=self.variant)
+        """Run the scenario (the engine contract), with the integrator of the environment
+        (``--reference-integrator``) or else the scenario's (``feeddrive_mj.engines``)."""
+        integrator = os.environ.get(REFERENCE_INTEGRATOR_ENV) or None
+        return feeddrive_reference.simulate(scenario, variant=self.variant, integrator=integrator)
 
     def static_equilibrium(self, scenario: Scenario, s: float) -> dict[str, float]:
         """Static equilibrium with the table held at ``s``."""

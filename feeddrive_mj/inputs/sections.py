@@ -132,12 +132,25 @@ class Simulation:
         MuJoCo RK4 step [time]; must divide ``output_step``. Default: :meth:`Scenario.timestep`.
     rtol : float or None
         Relative tolerance of the reference integrator [-]. Default: the reference's own.
+    reference_integrator : str or None
+        The reference's DOP853: ``"cyrk"`` (compiled) or ``"scipy"``
+        (:data:`REFERENCE_INTEGRATORS`). Default: the reference's own (``"cyrk"``).
     """
 
     t_end: float
     output_step: float | None = None
     timestep: float | None = None
     rtol: float | None = None
+    reference_integrator: str | None = None
+
+
+#: The reference's integrators (``feeddrive_reference.INTEGRATORS``; a test keeps the two
+#: equal), named here so that reading a scenario loads no integrator.
+REFERENCE_INTEGRATORS = ("cyrk", "scipy")
+
+#: The environment variable that chooses the reference's integrator for a command and its worker
+#: processes (``--reference-integrator``); it wins over ``simulation.reference_integrator``.
+REFERENCE_INTEGRATOR_ENV = "FEEDDRIVE_REFERENCE_INTEGRATOR"
 
 
 @dataclass(frozen=True)

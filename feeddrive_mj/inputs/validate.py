@@ -6,13 +6,20 @@ order; each takes the section's table as read from TOML (or a dict in the same l
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
 from feeddrive_mj.checks import ScenarioError, check_keys, key_name, number, text
 from feeddrive_mj.inputs.machine import MACHINE_FIELDS, Machine
-from feeddrive_mj.inputs.sections import Cutting, Motion, Simulation, Units
+from feeddrive_mj.inputs.sections import (
+    REFERENCE_INTEGRATORS,
+    Cutting,
+    Motion,
+    Simulation,
+    Units,
+)
 from feeddrive_mj.inputs.timescales import (
     DEFLECTION_BOUND,
     PROGRAM_MIN_STEPS,
@@ -27,7 +34,7 @@ from feeddrive_mj.motion.shaper import parse_shapers
 SECTIONS = frozenset({"name", "machine", "motion", "cutting", "simulation", "units"})
 REQUIRED_SECTIONS = ("machine", "motion", "simulation")
 CUTTING_KEYS = frozenset({"f_cx", "f_cy"})
-SIMULATION_KEYS = frozenset({"t_end", "output_step", "timestep", "rtol"})
+SIMULATION_KEYS = frozenset({"t_end", "output_step", "timestep", "rtol", "reference_integrator"})
 UNIT_KEYS = frozenset({"length", "time", "force", "mass"})
 #: The range of the reference's relative tolerance that SciPy honours as given: below
 #: ``100 * eps`` ``scipy.integrate.solve_ivp`` would silently use ``100 * eps`` instead.
@@ -166,10 +173,18 @@ def loads(m: Machine, mo: Motion, cu: Cutting) -> ProgramScales:
 def simulation(table: Any, mo: Motion, scales: ProgramScales | None = None) -> Simulation:
     """``[simulation]``: the window past the stop, steps that divide and resolve the program,
     a tolerance SciPy keeps."""
-    st = check_keys("simulation", table, SIMULATION_KEYS)
+    st = dict(check_keys("simulation", table, SIMULATION_KEYS))
     if "t_end" not in st:
         raise ScenarioError("simulation.t_end: missing key (end of the observed window)")
+    integrator = st.pop("reference_integrator", None)
+    if integrator is not None and integrator not in REFERENCE_INTEGRATORS:
+        raise ScenarioError(
+            f"simulation.reference_integrator: must be one of {', '.join(REFERENCE_INTEGRATORS)}, "
+            f"got {integrator!r}"
+        )
     sim = Simulation(**{k: number(f"simulation.{k}", v, "pos") for k, v in st.items()})
+    if integrator is not None:
+        sim = dataclasses.replace(sim, reference_integrator=integrator)
     # a shaper given by mode: T is known only once resolved (checked again then)
     T = mo.T if mo.resolved else mo.base_T
     if sim.t_end <= T:
