@@ -63,13 +63,19 @@ def test_cache_key_covers_the_compiled_sources() -> None:
 
     from feeddrive_mj.motion import base
 
-    sources = (equations, base, errata)
+    from feeddrive_mj.motion import poly, shaped
+
+    sources = (equations, base, poly, shaped, errata)
     want = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in sources))
     assert compiled.SOURCE_KEY == want.hexdigest()
     k = compiled.kernels()
     for kern in (k.corrected, k.as_printed):
         cells = [c.cell_contents for c in kern.py_func.__closure__]
-        assert cells == [compiled.SOURCE_KEY]
+        assert compiled.SOURCE_KEY in cells
+    # the C callbacks for CyRK are built in the same closure (source_key among their cells)
+    from feeddrive_reference import _kernels
+
+    assert "source_key" in _kernels.build.__code__.co_cellvars
 
 
 @pytest.mark.parametrize(("variant", "fixes"), CONFIGS, ids=lambda c: str(sorted(c) or c))
@@ -77,9 +83,17 @@ def test_random_states_on_every_piece(variant: str, fixes: frozenset) -> None:
     """Random states over seven decades around the machine's scales, random times inside
     every piece of programs with all piece kinds (and the held table), random sigma."""
     rng = np.random.default_rng(zlib.crc32(f"{variant} {sorted(fixes)}".encode()))
-    names = ("cycloidal-v0.01", "constant-acceleration-v0.01", "asymmetric-r0.25")
+    names = (
+        "cycloidal-v0.01",
+        "constant-acceleration-v0.01",
+        "asymmetric-r0.25",
+        "polynomial7-v0.01",
+        "tabulated-reversal",
+        "constant-acceleration-v0.01-zv",  # shaped polynomial pieces
+        "cycloidal-v0.04-zvd-ei",  # shaped cycloids: ShapedPiece
+    )
     for name in names:
-        sc = preset(name)
+        sc = engines.resolve(preset(name))
         py = ReferenceModel(sc, variant, fixes, compiled=False)
         nb = ReferenceModel(sc, variant, fixes, compiled=True)
         scale = py.scales()
@@ -104,16 +118,18 @@ def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     """One preset and variant on both paths: whether everything matches bit for bit."""
     name, variant = item
     sc = engines.resolve(preset(name))  # a shaper given by its mode: one program for both
-    a = reference.simulate(sc, variant, compiled=True)
+    a = reference.simulate(sc, variant, compiled=True, integrator="scipy")
     b = reference.simulate(sc, variant, compiled=False)
     bad = [k for k in SIGNALS if not same_bits(a["signals"][k], b["signals"][k])]
     for key in ("equilibrium_start", "equilibrium_end"):
         bad += [f"{key}.{k}" for k in EQUILIBRIUM_KEYS if not same_bits(a[key][k], b[key][k])]
-    # programs whose pieces the kernels do not evaluate run those on the Python path
-    paths = a["info"]["rhs"] in ("numba", "numba+python") and b["info"]["rhs"] == "python"
+    # every program piece runs on the kernels (polynomial and shaped ones included)
+    paths = a["info"]["rhs"] == "numba" and b["info"]["rhs"] == "python"
     return name, variant, paths and a["info"]["nfev"] == b["info"]["nfev"], bad
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(900)  # every preset on the pure-Python right-hand side: minutes on 2 cores
 def test_every_preset_run_is_bit_identical() -> None:
     items = [(name, v) for name in PRESETS for v in reference.VARIANTS]
     for name, variant, ok, bad in map_ordered(_run_both, items, 2):
@@ -125,10 +141,32 @@ def test_every_preset_run_is_bit_identical() -> None:
 def test_errata_fix_runs_are_bit_identical(fixes: frozenset) -> None:
     """Every fix set of the attribution study, on a short cycloidal run (T = 20, 5 after)."""
     sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
-    a = reference.simulate(sc, "as-printed", fixes=fixes, compiled=True)
+    a = reference.simulate(sc, "as-printed", fixes=fixes, compiled=True, integrator="scipy")
     b = reference.simulate(sc, "as-printed", fixes=fixes, compiled=False)
     for k in SIGNALS:
         assert same_bits(a["signals"][k], b["signals"][k]), f"{sorted(fixes)}: {k} differs"
+
+
+def test_compiled_fsum_is_pythons() -> None:
+    """The kernels' ``math.fsum`` (ShapedPiece.at sums its copies with it) is CPython's exactly
+    rounded sum, bit for bit, on sums with heavy cancellation and on the ordinary ones."""
+    from numba import njit
+
+    from feeddrive_reference import _kernels  # noqa: F401  (registers the overload)
+
+    @njit
+    def fsum(values):
+        return math.fsum(values)
+
+    rng = np.random.default_rng(7)
+    for n in range(0, 12):
+        for _ in range(300):
+            x = rng.normal(size=n) * 10.0 ** rng.integers(-20, 20, size=n)
+            if n > 1 and rng.random() < 0.5:
+                x[-1] = -math.fsum(x[:-1]) * (1.0 + rng.normal() * 1e-15)  # cancellation
+            values = [float(v) for v in x]
+            got = fsum(values) if values else math.fsum(values)
+            assert same_bits(got, math.fsum(values)), values
 
 
 def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
@@ -154,7 +192,7 @@ def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
     lines = proc.stdout.splitlines()
     assert lines[0] == "['python', 'python', 'python']"
     sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
-    want = reference.simulate(sc, "corrected", compiled=True)["signals"]["N"]
+    want = reference.simulate(sc, "corrected", integrator="scipy")["signals"]["N"]
     assert lines[1] == hashlib.sha256(want.tobytes()).hexdigest(), "results differ without numba"
     assert "needs numba" in lines[2]
     notes = [ln for ln in proc.stderr.splitlines() if "numba is not installed" in ln]
