@@ -61,9 +61,7 @@ def test_cache_key_covers_the_compiled_sources() -> None:
     kernel's closure, which numba's cache key includes."""
     from feeddrive_reference import equations, errata
 
-    from feeddrive_mj.motion import base
-
-    from feeddrive_mj.motion import poly, shaped
+    from feeddrive_mj.motion import base, poly, shaped
 
     sources = (equations, base, poly, shaped, errata)
     want = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in sources))
@@ -150,9 +148,8 @@ def test_errata_fix_runs_are_bit_identical(fixes: frozenset) -> None:
 def test_compiled_fsum_is_pythons() -> None:
     """The kernels' ``math.fsum`` (ShapedPiece.at sums its copies with it) is CPython's exactly
     rounded sum, bit for bit, on sums with heavy cancellation and on the ordinary ones."""
-    from numba import njit
-
     from feeddrive_reference import _kernels  # noqa: F401  (registers the overload)
+    from numba import njit
 
     @njit
     def fsum(values):
