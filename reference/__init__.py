@@ -236,7 +236,7 @@ def simulate(
     if integrator is None:
         integrator = getattr(scenario.simulation, "reference_integrator", None)
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled, integrator=integrator)
-    prog = scenario.program()
+    prog = model.program
     y0 = model.static_state(prog.s_start)
     eq_start = model.static_equilibrium(prog.s_start)
     eq_end = model.static_equilibrium(prog.s_end)
@@ -285,7 +285,7 @@ def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, n
     piece's sign (the right limit, although V(0) = 0), at t = T the hold's 0. f_P and N are the
     per-instant solve on the whole grid at once (``trig=numpy``).
     """
-    prog = model.scenario.program()
+    prog = model.program
     s, v, a = prog.evaluate(t)
     out = model.solve(Y, s, v, a, prog.sliding_signs(t), np)
     sig = {

@@ -157,6 +157,12 @@ class ReferenceModel:
         """The right-hand side the integrator calls: ``"numba"`` or ``"python"``."""
         return "numba" if self.compiled else "python"
 
+    @functools.cached_property
+    def program(self) -> Any:
+        """The scenario's motion program, built once per model (a shaped program's build is
+        not cheap) [``feeddrive_mj.motion.MotionProgram``]."""
+        return self.scenario.program()
+
     def scales(self) -> np.ndarray:
         """Characteristic magnitude of each state component, for ``atol`` and FD steps.
 
@@ -170,8 +176,12 @@ class ReferenceModel:
         ndarray, shape (10,)
             [length] x3, [rad] x2, [length/time] x3, [rad/time] x2.
         """
+        return self._scales.copy()
+
+    @functools.cached_property
+    def _scales(self) -> np.ndarray:
         p = self.params
-        prog = self.scenario.program()
+        prog = self.program
         tt = np.linspace(0.0, prog.duration, 2001)
         a_peak = float(np.max(np.abs(prog.evaluate(tt)[2])))
         f_c = p.M * (p.g + a_peak) + p.m * p.g + abs(p.f_cx) + abs(p.f_cy)
@@ -291,7 +301,7 @@ class ReferenceModel:
         t_eval = np.asarray(t_eval, dtype=float)
         if t_eval.ndim != 1 or t_eval.size == 0 or t_eval[0] < t0:
             raise ValueError("t_eval: must be a non-empty 1-D array of times >= t0")
-        segs = program_segments(self.scenario.program()) if segments is None else segments
+        segs = program_segments(self.program) if segments is None else segments
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)

@@ -231,7 +231,10 @@ def cmd_design(args: argparse.Namespace) -> int:
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
 
-    settings = Settings(optimize_band=args.optimize_band, robustness=not args.no_robustness)
+    confirm = {} if args.confirm is None else {"confirm": args.confirm}
+    settings = Settings(
+        optimize_band=args.optimize_band, robustness=not args.no_robustness, **confirm
+    )
     written = design(
         _scenario(args), args.out, args.engine, settings, args.optimize, jobs=args.jobs
     )

@@ -31,6 +31,17 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
 def _positive_float(text: str) -> float:
     """argparse type: a finite number > 0."""
     try:
@@ -225,7 +236,20 @@ def _design(sub) -> None:
     )
     _add_scenario_args(p)
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
-    p.add_argument("--engine", choices=engines.CHOICES, default="both")
+    p.add_argument(
+        "--engine",
+        choices=engines.CHOICES,
+        default="reference",
+        help="the engine(s) that rank: reference (default; MuJoCo confirms its top --confirm, "
+        "the given program and the paper's best), mujoco, or both (every candidate on both)",
+    )
+    p.add_argument(
+        "--confirm",
+        type=_nonnegative_int,
+        default=None,
+        metavar="N",
+        help="with --engine reference: how many of its best MuJoCo reruns (default 5; 0: none)",
+    )
     p.add_argument("--optimize", action="store_true", help="also tune the best program (SciPy)")
     p.add_argument(
         "--optimize-band",

@@ -21,6 +21,12 @@ from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
+from feeddrive_mj.design.confirm import (
+    CONFIRMING,
+    confirm_tasks,
+    confirmation_section,
+    confirmed_names,
+)
 from feeddrive_mj.design.modal import coefficients, contributions, dominant_modes, modal_basis
 from feeddrive_mj.design.modal import shares as mode_shares
 from feeddrive_mj.design.plan import (
@@ -41,7 +47,7 @@ from feeddrive_mj.design.robustness import (
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
-from feeddrive_mj.runs.executor import ExecutorLike
+from feeddrive_mj.runs.executor import ExecutorLike, shared_pool
 from feeddrive_mj.runs.runner import resolve_scenario
 
 REFERENCE = "reference:corrected"
@@ -76,7 +82,7 @@ class _Progress:
 
 def run_design(
     scenario: Scenario | str | Path,
-    engine: str = "both",
+    engine: str = "reference",
     settings: Settings | None = None,
     optimize: bool = False,
     jobs: ExecutorLike = None,
@@ -98,40 +104,26 @@ def run_design(
     sc = engine_registry.resolve(resolve_scenario(scenario))
     engines = tuple(engine_registry.expand(engine, "corrected"))
     decider = REFERENCE if REFERENCE in engines else "mujoco"
+    confirm = settings.confirm if engines == (REFERENCE,) else 0
+    # The engines (MuJoCo, the reference's kernels and CyRK) are loaded here, before the
+    # workers of the one pool of the whole design fork, so that they inherit them.
+    for name in (*engines, *([CONFIRMING] if confirm else [])):
+        engine_registry.get(name)
     bar = _Progress(progress)
-    try:
-        basis = modal_basis(sc, sc.motion.s_end)
-        num = numerics(sc.machine, float(basis.frequencies.min()), settings)
-        given = bar.run(given_tasks(sc, engines, num), jobs)
-        doc = _given_section(sc, engines, decider, given, basis)
-        modes = tuple(Mode(**m) for m in doc["dominant_modes"])
-        cands = plan_candidates(sc, modes, settings)
-        conds = conditions(settings.frequency_errors, settings.end_fractions)
-        plan = Plan(sc, engines, decider, num, settings, modes, tuple(cands), tuple(conds))
-        t1 = time.perf_counter()
-        main = bar.run(main_tasks(plan), jobs)
-        t2 = time.perf_counter()
-        doc.update(_ranking_section(plan, main, doc))
-        bests = sorted({doc["ranking"][e][0] for e in engines})
-        best = bar.run(best_tasks(plan, bests), jobs)
-        doc["best_effects"] = _best_effects(plan, main, best, bests)
-        if settings.robustness:
-            doc["robustness"] = _robustness_section(plan, main, doc)
-            doc["textbook"] = _textbook_section(plan, main, basis, doc)
-        t3 = time.perf_counter()
-        if optimize:
-            from feeddrive_mj.design.optimize import optimize_best
-
-            doc["optimization"] = optimize_best(plan, doc, jobs)
-    finally:
-        bar.close()
-    doc["numerics"] = num.to_dict()
+    with shared_pool(jobs, POOL_ITEMS) as pool:
+        try:
+            doc, plan, marks = _study(sc, engines, decider, settings, optimize, confirm, pool, bar)
+        finally:
+            bar.close()
+    t1, t2, t3 = marks
+    doc["numerics"] = plan.numerics.to_dict()
     doc["settings"] = {
         "frequency_errors": list(settings.frequency_errors),
         "end_fractions": list(settings.end_fractions),
         "textbook_errors": plan.textbook_errors() if settings.robustness else [],
         "shapers": list(settings.shapers),
         "effect_share": fx.EFFECT_SHARE,
+        "confirm": confirm,
     }
     doc["provenance"] = provenance(sc)
     timing = {
@@ -143,6 +135,51 @@ def run_design(
         "engine_runs": bar.summary(),
     }
     return doc, plan, timing
+
+
+#: Items a design's one pool is opened for (enough that it has every worker asked for).
+POOL_ITEMS = 1024
+
+
+def _study(
+    sc: Scenario,
+    engines: tuple[str, ...],
+    decider: str,
+    settings: Settings,
+    optimize: bool,
+    confirm: int,
+    jobs: ExecutorLike,
+    bar: _Progress,
+) -> tuple[dict[str, Any], Plan, tuple[float, float, float]]:
+    """The batches of :func:`run_design` on one executor: design.json's content (without the
+    numerics, settings and provenance), the plan and the times at the batches' ends."""
+    basis = modal_basis(sc, sc.motion.s_end)
+    num = numerics(sc.machine, float(basis.frequencies.min()), settings)
+    given = bar.run(given_tasks(sc, engines, num), jobs)
+    doc = _given_section(sc, engines, decider, given, basis)
+    modes = tuple(Mode(**m) for m in doc["dominant_modes"])
+    cands = plan_candidates(sc, modes, settings)
+    conds = conditions(settings.frequency_errors, settings.end_fractions)
+    plan = Plan(sc, engines, decider, num, settings, modes, tuple(cands), tuple(conds))
+    t1 = time.perf_counter()
+    main = bar.run(main_tasks(plan), jobs)
+    t2 = time.perf_counter()
+    doc.update(_ranking_section(plan, main, doc))
+    bests = sorted({doc["ranking"][e][0] for e in engines})
+    names = confirmed_names(doc, confirm) if confirm else []
+    best = bar.run(best_tasks(plan, bests) + confirm_tasks(plan, names), jobs)
+    doc["best_effects"] = _best_effects(plan, main, best, bests)
+    if names:
+        doc["confirmation"] = confirmation_section(plan, main, best, doc, names)
+    if settings.robustness:
+        doc["robustness"] = _robustness_section(plan, main, doc)
+        doc["textbook"] = _textbook_section(plan, main, basis, doc)
+    t3 = time.perf_counter()
+    if optimize:
+        from feeddrive_mj.design.optimize import optimize_best
+
+        doc["optimization"] = optimize_best(plan, doc, jobs)
+    return doc, plan, (t1, t2, t3)
 
 
 # --------------------------------------------------------------------------------------------

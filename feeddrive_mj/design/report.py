@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 
 from feeddrive_mj.design.candidates import Candidate, replace_sections
-from feeddrive_mj.design.job import run_design
+from feeddrive_mj.design.job import POOL_ITEMS, run_design
 from feeddrive_mj.design.plan import Plan
 from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text
-from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
+from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
 from feeddrive_mj.viz import design_figures
 from feeddrive_mj.viz.program import sampled
 
@@ -44,7 +44,7 @@ DRAWN_BEST = 3
 def design(
     scenario: Scenario | str | Path,
     out: str | Path,
-    engine: str = "both",
+    engine: str = "reference",
     settings: Settings | None = None,
     optimize: bool = False,
     jobs: ExecutorLike = None,
@@ -57,8 +57,9 @@ def design(
     dict
         File name -> path of everything written.
     """
-    doc, plan, timing = run_design(scenario, engine, settings, optimize, jobs, progress)
-    return write(doc, plan, timing, Path(out), jobs)
+    with shared_pool(jobs, POOL_ITEMS) as pool:  # one pool: the runs, then the figures
+        doc, plan, timing = run_design(scenario, engine, settings, optimize, pool, progress)
+        return write(doc, plan, timing, Path(out), pool)
 
 
 def summary_lines(design_json: str | Path) -> list[str]:

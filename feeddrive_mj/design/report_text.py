@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from feeddrive_mj.design import confirm
 from feeddrive_mj.design.effects import EFFECT_SHARE, FRICTION
 
 
@@ -33,6 +34,7 @@ def render_markdown(doc: Mapping[str, Any]) -> str:
         _modes(doc),
         _effects(doc),
         _ranking(doc),
+        confirm.render(doc),
         _against(doc),
         _best_effects(doc),
     ]

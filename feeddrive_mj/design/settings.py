@@ -43,11 +43,13 @@ RK4_STEPS_PER_PERIOD = 40
 REFERENCE_RTOL = 1e-8
 ROBUSTNESS_RTOL = 1e-6
 WINDOW_PERIODS = 2
+#: How many of the reference's best MuJoCo reruns to confirm its ranking (``engine="reference"``).
+CONFIRM_TOP = 5
 
 
 @dataclass(frozen=True)
 class Settings:
-    """The design's choices (the defaults fit the 60 s budget on two cores; docs/design.md).
+    """The design's choices (the defaults fit the 20 s budget on two cores; docs/design.md).
 
     Parameters
     ----------
@@ -70,6 +72,10 @@ class Settings:
     optimize_band : float
         Half-width of the frequency band the optimized program must be good over (0: the
         nominal machine only) [-].
+    confirm : int
+        With the reference alone deciding (``engine="reference"``, the default): MuJoCo reruns
+        its top ``confirm``, the given program and the paper's best
+        (:mod:`feeddrive_mj.design.confirm`); 0: no confirmation.
     """
 
     frequency_errors: tuple[float, ...] = (-0.2, -0.1, 0.1, 0.2)
@@ -80,6 +86,7 @@ class Settings:
     robustness: bool = True
     optimize_evaluations: int = 40
     optimize_band: float = 0.0
+    confirm: int = CONFIRM_TOP
 
     def __post_init__(self) -> None:
         for e in (*self.frequency_errors, *self.textbook_errors, self.optimize_band):
@@ -93,6 +100,8 @@ class Settings:
             raise ScenarioError(
                 f"design: unknown shaper {unknown[0]!r}; choose from {', '.join(SHAPERS)}"
             )
+        if self.confirm < 0:
+            raise ScenarioError(f"design: confirm must be >= 0, got {self.confirm}")
         if self.optimize_evaluations < 1:
             raise ScenarioError("design: optimize_evaluations must be >= 1")
 
