@@ -21,6 +21,7 @@ import math
 import operator
 from collections import namedtuple
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from feeddrive_reference.equations import STATE_NAMES, as_printed, corrected, table_solve
@@ -32,7 +33,7 @@ from feeddrive_mj.motion.base import AccelerationSeries, Piece
 from feeddrive_mj.motion.poly import PolyPiece, horner
 from feeddrive_mj.motion.shaped import ShapedPiece
 
-#: Piece kinds in the buffer (``buffer[PIECE_AT]``).
+#: Piece kinds in the buffer (``buffer[PIECE_AT]``; :data:`feeddrive_reference.compiled.KINDS`).
 KIND_PIECE, KIND_POLY, KIND_SHAPED = 0.0, 1.0, 2.0
 
 #: Number of states (:data:`feeddrive_reference.equations.STATE_NAMES`): the kernels read and
@@ -172,21 +173,32 @@ def _shaped_view(buf, i):
 
 
 @register_jitable
-def motion(buf, i, t):
-    """``(s, V, a)`` at ``t`` of the piece encoded from ``buf[i]`` on: its own ``at``."""
-    kind = buf[i]
-    if kind == KIND_PIECE:
-        return _piece_view(buf, i + 1).at(t)
-    if kind == KIND_POLY:
-        n = int(buf[i + 2])
-        j = i + 3
-        coeffs = buf[j : j + n]
-        nv = int(buf[j + n])
-        v_coeffs = buf[j + n + 1 : j + n + 1 + nv]
-        j = j + n + 1 + nv
-        na = int(buf[j])
-        return PolyView(buf[i + 1], coeffs, v_coeffs, buf[j + 1 : j + 1 + na]).at(t)
+def motion_piece(buf, i, t):
+    """``(s, V, a)`` at ``t`` of the :class:`Piece` encoded from ``buf[i]`` on: ``Piece.at``."""
+    return _piece_view(buf, i + 1).at(t)
+
+
+@register_jitable
+def motion_poly(buf, i, t):
+    """``(s, V, a)`` of the encoded :class:`PolyPiece`: ``PolyPiece.at``."""
+    n = int(buf[i + 2])
+    j = i + 3
+    coeffs = buf[j : j + n]
+    nv = int(buf[j + n])
+    v_coeffs = buf[j + n + 1 : j + n + 1 + nv]
+    j = j + n + 1 + nv
+    na = int(buf[j])
+    return PolyView(buf[i + 1], coeffs, v_coeffs, buf[j + 1 : j + 1 + na]).at(t)
+
+
+@register_jitable
+def motion_shaped(buf, i, t):
+    """``(s, V, a)`` of the encoded :class:`ShapedPiece`: ``ShapedPiece.at``."""
     return _shaped_view(buf, i + 1).at(t)
+
+
+#: The motion of each piece kind (the kind codes of the buffer).
+MOTIONS = {KIND_PIECE: motion_piece, KIND_POLY: motion_poly, KIND_SHAPED: motion_shaped}
 
 
 @register_jitable
@@ -202,8 +214,24 @@ def first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd):
     return out
 
 
-_RHS_CORRECTED: Callable[..., np.ndarray] | None = None
-_RHS_AS_PRINTED: Callable[..., np.ndarray] | None = None
+@register_jitable
+def rates_corrected(rec, y, s, V, acc):
+    """``dy/dt`` of the corrected equations at ``(s, V, a)``; ``rec[0]`` the record."""
+    d = rec[0]
+    h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = corrected(d, y, s, V, acc, d.sigma, math)
+    return first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd)
+
+
+@register_jitable
+def rates_as_printed(rec, y, s, V, acc):
+    """``dy/dt`` of the as-printed equations, the record's fix flags applied."""
+    d = rec[0]
+    h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = as_printed(d, y, s, V, acc, d.sigma, math, d)
+    return first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd)
+
+
+#: The equations of each variant.
+RATES = {"corrected": rates_corrected, "as-printed": rates_as_printed}
 
 #: A CyRK right-hand side: ``void f(double* dy, double t, double* y, void* args)``.
 CFUNC_SIGNATURE = types.void(
@@ -211,63 +239,46 @@ CFUNC_SIGNATURE = types.void(
 )
 
 
-def build(
-    source_key: str, record_dtype: np.dtype, piece_at: int, count_at: int
-) -> tuple[Callable[..., np.ndarray], Callable[..., np.ndarray], int, int]:
-    """The cached kernels ``(corrected, as_printed, corrected_address, as_printed_address)``.
+def build_function(
+    variant: str, kind: float, source_key: str, piece_at: int
+) -> Callable[..., np.ndarray]:
+    """The cached numba kernel ``fun(rec, buf, t, y) -> dy/dt`` of one variant and piece kind.
 
-    ``corrected(rec, buf, t, y)`` and ``as_printed(rec, buf, t, y)`` return ``dy/dt`` (shape
-    ``(N_STATES,)``): ``buf`` is the flat buffer of :mod:`feeddrive_reference.compiled`, ``rec``
-    its first fields viewed as one record of ``record_dtype`` (shape (1,)); they lead, so that
-    ``functools.partial(kernel, rec, buf)`` is SciPy's ``fun(t, y)``. The addresses are the
-    same kernels as C callbacks of :data:`CFUNC_SIGNATURE` for CyRK: ``args`` points at the
-    buffer, whose length is the record's ``size`` field; each call adds one to the buffer's
-    entry ``count_at`` (the number of evaluations, read back after a solve). ``piece_at`` is
-    the index of the piece's encoding.
+    ``buf`` is the flat buffer of :mod:`feeddrive_reference.compiled`, ``rec`` its first fields
+    viewed as one record (shape (1,)); they lead, so that ``functools.partial(fun, rec, buf)``
+    is SciPy's ``fun(t, y)``. Compiled (or loaded from numba's cache) on its first call.
     """
+    motion, rates = MOTIONS[kind], RATES[variant]
 
     @njit(cache=True)
-    def rhs_corrected(rec, buf, t, y):
+    def rhs(rec, buf, t, y):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
-        d = rec[0]
         s, V, acc = motion(buf, piece_at, t)
-        h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = corrected(d, y, s, V, acc, d.sigma, math)
-        return first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd)
+        return rates(rec, y, s, V, acc)
 
-    @njit(cache=True)
-    def rhs_as_printed(rec, buf, t, y):
-        key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
-        d = rec[0]
-        s, V, acc = motion(buf, piece_at, t)
-        h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = as_printed(d, y, s, V, acc, d.sigma, math, d)
-        return first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd)
+    return rhs
 
-    # The callbacks call the kernels as module globals: a dispatcher in a closure would enter
-    # numba's cache key (it pickles differently in every process) and defeat the cache.
-    global _RHS_CORRECTED, _RHS_AS_PRINTED
-    _RHS_CORRECTED, _RHS_AS_PRINTED = rhs_corrected, rhs_as_printed
+
+def build_callback(
+    variant: str, kind: float, source_key: str, record_dtype: np.dtype, piece_at: int, count_at: int
+) -> Any:
+    """The same kernel as a C callback of :data:`CFUNC_SIGNATURE` for CyRK (compiled, or loaded
+    from numba's cache, now): ``args`` points at the buffer, whose length is the record's
+    ``size`` field; each call adds one to the buffer's entry ``count_at`` (the number of
+    evaluations, read back after a solve). Returns numba's ``CFunc`` (``.address``, ``.ctypes``).
+    """
+    motion, rates = MOTIONS[kind], RATES[variant]
 
     @cfunc(CFUNC_SIGNATURE, cache=True)
-    def c_corrected(dy, t, y, args):
+    def c_rhs(dy, t, y, args):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         rec = carray(args, 1, dtype=record_dtype)
         buf = carray(args, int(rec[0].size), dtype=np.float64)
-        out = _RHS_CORRECTED(rec, buf, t, carray(y, N_STATES))
+        s, V, acc = motion(buf, piece_at, t)
+        out = rates(rec, carray(y, N_STATES), s, V, acc)
         dyv = carray(dy, N_STATES)
         for k in range(N_STATES):
             dyv[k] = out[k]
         buf[count_at] += 1.0
 
-    @cfunc(CFUNC_SIGNATURE, cache=True)
-    def c_as_printed(dy, t, y, args):
-        key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
-        rec = carray(args, 1, dtype=record_dtype)
-        buf = carray(args, int(rec[0].size), dtype=np.float64)
-        out = _RHS_AS_PRINTED(rec, buf, t, carray(y, N_STATES))
-        dyv = carray(dy, N_STATES)
-        for k in range(N_STATES):
-            dyv[k] = out[k]
-        buf[count_at] += 1.0
-
-    c_corr, c_printed = c_corrected, c_as_printed
-    return rhs_corrected, rhs_as_printed, c_corr.address, c_printed.address
+    return c_rhs

@@ -45,10 +45,11 @@ results). Imports numpy, the equations and the motion pieces; numba when asked f
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import sys
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -96,21 +97,6 @@ SOURCE_KEY = hashlib.sha256(
 ).hexdigest()
 
 
-@dataclass(frozen=True)
-class Kernels:
-    """The compiled right-hand sides; each returns ``dy/dt``, shape (n_states,).
-
-    ``corrected(rec, buf, t, y)`` and ``as_printed(rec, buf, t, y)``, with ``buf`` from
-    :func:`segment_data` and ``rec`` its record view (:func:`record_of`); the addresses are
-    the same kernels as CyRK's C callbacks (``args`` = the buffer).
-    """
-
-    corrected: Callable[..., np.ndarray]
-    as_printed: Callable[..., np.ndarray]
-    corrected_address: int
-    as_printed_address: int
-
-
 def supports(piece: Any) -> bool:
     """Whether the kernels evaluate this program piece: a :class:`Piece`, a :class:`PolyPiece`
     or a :class:`ShapedPiece` whose copies are :class:`Piece` objects (the shaped cycloids;
@@ -129,15 +115,15 @@ def encode_piece(piece: Any) -> list[float]:
     """The piece as the buffer holds it from :data:`PIECE_AT` on (module docstring)."""
     kind = type(piece)
     if kind is Piece:
-        return [0.0, *_piece_constants(piece)]
+        return [KIND_PIECE, *_piece_constants(piece)]
     if kind is PolyPiece:
-        out = [1.0, float(piece.t0)]
+        out = [KIND_POLY, float(piece.t0)]
         for c in (piece.coeffs, piece.v_coeffs, piece.a_coeffs):
             out += [float(len(c)), *map(float, c)]
         return out
     if not supports(piece):
         raise ValueError(f"compiled: the kernels do not evaluate a {kind.__name__}")
-    out = [2.0, float(piece.s_start), float(len(piece.copies))]
+    out = [KIND_SHAPED, float(piece.s_start), float(len(piece.copies))]
     for A, ti, p in piece.copies:
         out += [float(A), float(ti), *_piece_constants(p)]
     series = piece.series
@@ -174,15 +160,84 @@ def fix_flags(fixes: Iterable[str]) -> np.ndarray:
     return np.array([fid in given for fid in FIX_IDS], dtype=np.bool_)
 
 
+class Kernels:
+    """The compiled right-hand sides, one per variant and piece kind, each built (compiled, or
+    loaded from numba's disk cache) when first asked for and kept for the process.
+
+    :meth:`function` is the numba kernel ``fun(rec, buf, t, y) -> dy/dt`` that SciPy's
+    ``solve_ivp`` calls (with ``buf`` from :func:`segment_data` and ``rec`` its record view,
+    :func:`record_of`); :meth:`callback` is the same kernel as the C callback that CyRK calls
+    (``args`` = the buffer). :meth:`rhs` picks the kernel of a buffer.
+    """
+
+    def __init__(self, module: Any) -> None:
+        self._module = module
+        self._functions: dict[tuple[str, float], Callable[..., np.ndarray]] = {}
+        self._callbacks: dict[tuple[str, float], Any] = {}
+
+    def function(self, variant: str, kind: float) -> Callable[..., np.ndarray]:
+        """The numba kernel of ``variant`` and piece ``kind`` (:data:`KINDS`)."""
+        key = (variant, kind)
+        if key not in self._functions:
+            fn = self._module.build_function(variant, kind, SOURCE_KEY, PIECE_AT)
+            buf = segment_data(_PROBE_PARAMS, _PROBES[kind], 1.0)
+            fn(record_of(buf), buf, 0.5, np.zeros(N_STATES))  # compiles or loads it now
+            self._functions[key] = fn
+        return self._functions[key]
+
+    def callback(self, variant: str, kind: float) -> Any:
+        """The C callback of ``variant`` and ``kind`` (numba's ``CFunc``: ``.address``)."""
+        key = (variant, kind)
+        if key not in self._callbacks:
+            self._callbacks[key] = self._module.build_callback(
+                variant, kind, SOURCE_KEY, RECORD_DTYPE, PIECE_AT, NFEV_AT
+            )
+        return self._callbacks[key]
+
+    def rhs(self, variant: str, buf: np.ndarray, callback: bool = False) -> Callable[..., Any]:
+        """``fun(t, y) -> dy/dt`` for one buffer: the numba kernel with the buffer bound, or
+        (``callback``) the C callback called through ctypes (what the statics use on the CyRK
+        path, so that a process compiles one kernel per variant and kind, not two)."""
+        kind = float(buf[PIECE_AT])
+        if not callback:
+            return functools.partial(self.function(variant, kind), record_of(buf), buf)
+        return CallbackRHS(self.callback(variant, kind), buf)
+
+
+class CallbackRHS:
+    """A C callback with its buffer bound, callable from Python as ``fun(t, y) -> dy/dt``."""
+
+    def __init__(self, callback: Any, buf: np.ndarray) -> None:
+        self.address = int(callback.address)
+        self.buf = buf
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        dy = np.empty(N_STATES)
+        _c_function(self.address)(dy.ctypes.data, float(t), y.ctypes.data, self.buf.ctypes.data)
+        return dy
+
+    def __reduce__(self) -> tuple[Any, ...]:  # an address is the process's own: rebuild it
+        raise TypeError("CallbackRHS: a C callback does not pickle")
+
+
+@functools.cache
+def _c_function(address: int) -> Any:
+    """A ctypes function for a callback's address (``void f(double*, double, double*, void*)``)."""
+    import ctypes
+
+    proto = ctypes.CFUNCTYPE(
+        None, ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p
+    )
+    return proto(address)
+
+
 _STATE: dict[str, Any] = {}
 
 
 def kernels() -> Kernels | None:
-    """The compiled kernels, ready to call (loaded from the disk cache when fresh, else
-    compiled and cached; on the first call in a process).
-
-    Returns ``None`` if numba cannot be imported, after one line on stderr (once per process).
-    """
+    """The compiled kernels (each built on first use), or ``None`` if numba cannot be imported,
+    after one line on stderr (once per process)."""
     if "kernels" not in _STATE:
         try:
             import numba  # noqa: F401  (the import is the availability check)
@@ -196,26 +251,24 @@ def kernels() -> Kernels | None:
         else:
             from feeddrive_reference import _kernels
 
-            built = _kernels.build(SOURCE_KEY, RECORD_DTYPE, PIECE_AT, NFEV_AT)
-            corr, printed = built[0], built[1]
-            # One call each of every piece kind loads the kernels from the disk cache (or
-            # compiles them) now, not in a run; all-ones fields keep every division finite.
-            y = np.zeros(len(equations.STATE_NAMES))
-            for piece in _PROBES:
-                buf = segment_data(_PROBE_PARAMS, piece, 1.0)
-                corr(record_of(buf), buf, 0.5, y)
-                printed(record_of(buf), buf, 0.5, y)
-            _STATE["kernels"] = Kernels(corr, printed, built[2], built[3])
+            _STATE["kernels"] = Kernels(_kernels)
     return _STATE["kernels"]
 
 
+#: The number of states the kernels read and write.
+N_STATES = len(equations.STATE_NAMES)
+
+#: The piece kinds of the buffer (its entry PIECE_AT).
+KIND_PIECE, KIND_POLY, KIND_SHAPED = 0.0, 1.0, 2.0
+KINDS = (KIND_PIECE, KIND_POLY, KIND_SHAPED)
+
 _PROBE_PARAMS = Parameters(**{f.name: 1.0 for f in fields(Parameters)})
 _PROBE_PIECE = Piece(0.0, 1.0, "cycloid", 0.0, 0.0, 1.0, 1.0, 0.0)
-#: One piece of each kind the kernels evaluate.
-_PROBES = (
-    _PROBE_PIECE,
-    PolyPiece(0.0, 1.0, "polynomial", (0.0, 0.0, 1.0)),
-    ShapedPiece(
+#: One piece of each kind (all-ones fields keep every division of the equations finite).
+_PROBES = {
+    KIND_PIECE: _PROBE_PIECE,
+    KIND_POLY: PolyPiece(0.0, 1.0, "polynomial", (0.0, 0.0, 1.0)),
+    KIND_SHAPED: ShapedPiece(
         0.0, 1.0, "shaped", 0.0, ((1.0, 0.0, _PROBE_PIECE),), _PROBE_PIECE.acceleration_series()
     ),
-)
+}

@@ -152,6 +152,19 @@ class ReferenceModel:
             raise ValueError("integrator: cyrk calls the compiled right-hand side (compiled=False)")
         self.integrator = check_integrator("scipy" if compiled is False else integrator)
 
+    @staticmethod
+    def preload(variant: str, integrator: str | None = None) -> None:
+        """Build (or load from the disk cache) what a run of ``variant`` on the default path
+        calls for the paper's programs (a :class:`~feeddrive_mj.motion.base.Piece`): in a
+        parent process, before workers fork, so that they inherit it."""
+        kern = compiled_rhs.kernels()
+        if kern is None:
+            return
+        if check_integrator(integrator) == "cyrk":
+            kern.callback(variant, compiled_rhs.KIND_PIECE)
+        else:
+            kern.function(variant, compiled_rhs.KIND_PIECE)
+
     @property
     def rhs_path(self) -> str:
         """The right-hand side the integrator calls: ``"numba"`` or ``"python"``."""
@@ -242,8 +255,7 @@ class ReferenceModel:
         if kern is None or not compiled_rhs.supports(segment.piece):
             return self.rhs, (segment,)
         buf = self.segment_buffer(segment)
-        fun = kern.corrected if self.variant == "corrected" else kern.as_printed
-        return functools.partial(fun, compiled_rhs.record_of(buf), buf), ()
+        return kern.rhs(self.variant, buf, callback=self.integrator == "cyrk"), ()
 
     def segment_buffer(self, segment: Segment) -> np.ndarray:
         """The compiled kernels' buffer for ``segment`` (:func:`compiled.segment_data`)."""
@@ -385,13 +397,11 @@ class ReferenceModel:
         atol: Any,
     ) -> tuple[np.ndarray, int, str, str]:
         """:meth:`_integrate_segment` with CyRK's DOP853 and the kernel's C callback."""
-        kern = compiled_rhs.kernels()
-        address = kern.corrected_address if self.variant == "corrected" else kern.as_printed_address
+        buf = self.segment_buffer(seg)
+        callback = compiled_rhs.kernels().callback(self.variant, float(buf[compiled_rhs.PIECE_AT]))
         atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), y.shape)
         try:
-            Y, _, after = cyrk.solve(
-                address, t, t_stop, y, grid, rtol, atol_arr, self.segment_buffer(seg)
-            )
+            Y, _, after = cyrk.solve(callback.address, t, t_stop, y, grid, rtol, atol_arr, buf)
         except cyrk.CyrkError as exc:
             self._diverged(t, t, t_stop, str(exc))
         if not np.isfinite(Y).all():

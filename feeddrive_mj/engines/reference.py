@@ -29,9 +29,10 @@ class ReferenceEngine:
             raise ValueError(f"reference variant: {variant!r} is not one of {', '.join(VARIANTS)}")
         self.variant = variant
         self.name = f"reference:{variant}"
-        # The compiled right-hand side, ready (or the notice that numba is missing) when the
-        # engine is made: an engine made before a process pool forks is inherited ready.
-        feeddrive_reference.compiled.kernels()
+        # The compiled right-hand side of the paper's programs and CyRK, ready (or the notice
+        # that numba or CyRK is missing) when the engine is made: an engine made before a
+        # process pool forks is inherited ready (other piece kinds are built on first use).
+        feeddrive_reference.ReferenceModel.preload(variant)
 
     def simulate(self, scenario: Scenario) -> EngineOutput:
         """Run the scenario (the engine contract), with the integrator of the environment

@@ -149,8 +149,11 @@ def robustness_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
             if floor > 0.0:
                 ax.axhline(floor, **DESIGN_FLOOR_LINE)
             ax.set_yscale("log")
-            ax.grid(True, which="both", lw=0.3, alpha=0.4)
-            ax.set_title(name, fontsize=7)
+            # decades only, and the title at a set height: minor ticks and the automatic
+            # title placement measure every tick of every one of the many panels (slow)
+            ax.minorticks_off()
+            ax.grid(True, which="major", lw=0.3, alpha=0.4)
+            ax.set_title(name, fontsize=7, y=1.0, pad=3)
             ax.tick_params(labelsize=6)
     for ax in axes[-1]:
         ax.set_xlabel("frequency error e [%]", fontsize=7)
