@@ -82,7 +82,10 @@ def _fsum(values):
     """``math.fsum`` of a list of floats: the exactly rounded sum, by CPython's algorithm
     (Shewchuk's partials, then their sum with the round-half-even correction); finite values
     only (the pieces' positions and speeds)."""
-    if not (isinstance(values, types.List) and isinstance(values.dtype, types.Float)):
+    item = getattr(values, "dtype", None) if isinstance(values, types.List) else None
+    if isinstance(values, types.ListType):  # numba.typed.List
+        item = values.item_type
+    if not isinstance(item, types.Float):
         return None
 
     def impl(values):

@@ -48,10 +48,14 @@ def same_bits(a, b) -> bool:
 
 def test_kernels_are_available_and_used() -> None:
     assert compiled.kernels() is not None, "numba is a dependency: the kernels must build"
-    model = ReferenceModel(preset("cycloidal-v0.04"))
+    model = ReferenceModel(preset("cycloidal-v0.04"), integrator="scipy")
     assert model.compiled and model.rhs_path == "numba"
     fun, args = model.segment_rhs(program_segments(model.scenario.program())[0])
-    assert fun.func is compiled.kernels().corrected and args == ()
+    assert fun.func is compiled.kernels().function("corrected", compiled.KIND_PIECE)
+    assert args == ()
+    # on the CyRK path the statics call the same kernel as CyRK: its C callback
+    fun, _ = ReferenceModel(model.scenario).segment_rhs(program_segments(model.program)[0])
+    assert isinstance(fun, compiled.CallbackRHS)
     assert ReferenceModel(model.scenario, compiled=False).rhs_path == "python"
 
 
@@ -67,13 +71,16 @@ def test_cache_key_covers_the_compiled_sources() -> None:
     want = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in sources))
     assert compiled.SOURCE_KEY == want.hexdigest()
     k = compiled.kernels()
-    for kern in (k.corrected, k.as_printed):
+    for variant in reference.VARIANTS:
+        kern = k.function(variant, compiled.KIND_PIECE)
         cells = [c.cell_contents for c in kern.py_func.__closure__]
         assert compiled.SOURCE_KEY in cells
-    # the C callbacks for CyRK are built in the same closure (source_key among their cells)
+        # the closure holds no dispatcher (it would pickle differently in every process and
+        # miss the cache): only the key, numbers and module-level functions
+        assert all(not hasattr(c, "overloads") for c in cells)
     from feeddrive_reference import _kernels
 
-    assert "source_key" in _kernels.build.__code__.co_cellvars
+    assert "source_key" in _kernels.build_callback.__code__.co_cellvars
 
 
 @pytest.mark.parametrize(("variant", "fixes"), CONFIGS, ids=lambda c: str(sorted(c) or c))
@@ -149,7 +156,8 @@ def test_compiled_fsum_is_pythons() -> None:
     """The kernels' ``math.fsum`` (ShapedPiece.at sums its copies with it) is CPython's exactly
     rounded sum, bit for bit, on sums with heavy cancellation and on the ordinary ones."""
     from feeddrive_reference import _kernels  # noqa: F401  (registers the overload)
-    from numba import njit
+    from numba import njit, types
+    from numba.typed import List
 
     @njit
     def fsum(values):
@@ -162,8 +170,10 @@ def test_compiled_fsum_is_pythons() -> None:
             if n > 1 and rng.random() < 0.5:
                 x[-1] = -math.fsum(x[:-1]) * (1.0 + rng.normal() * 1e-15)  # cancellation
             values = [float(v) for v in x]
-            got = fsum(values) if values else math.fsum(values)
-            assert same_bits(got, math.fsum(values)), values
+            typed = List.empty_list(types.float64)
+            for v in values:
+                typed.append(v)
+            assert same_bits(fsum(typed), math.fsum(values)), values
 
 
 def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
