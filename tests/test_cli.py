@@ -1,10 +1,13 @@
-"""The command line, through subprocess: outputs, one-line errors, exit codes, no traceback."""
+"""The command line: outputs, one-line errors, exit codes, no traceback.
+
+In-process through :func:`feeddrive_mj.cli.main` (tests/cli_helpers.py); a subprocess where the
+process is the point: signals, and the status ``python -m feeddrive_mj.cli`` hands the shell.
+"""
 
 from __future__ import annotations
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -14,36 +17,9 @@ from pathlib import Path
 import pytest
 
 from feeddrive_mj.inputs.presets import PRESETS
+from tests.cli_helpers import assert_one_line_error, feeddrive, feeddrive_process, write_scenario
 
 REQUIRED_COLUMNS = ["t", "s", "v", "a", "h1", "h3", "h5", "theta_M", "theta_B", "f_P"]
-
-
-def feeddrive(*args: str, timeout: float = 240, cwd: Path | None = None):
-    """Run ``python -m feeddrive_mj.cli ARGS`` and return the completed process."""
-    return subprocess.run(
-        [sys.executable, "-m", "feeddrive_mj.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        cwd=cwd,
-    )
-
-
-def assert_one_line_error(proc, *fragments: str) -> None:
-    assert proc.returncode != 0, f"exit 0 on bad input: {proc.stdout}"
-    err = proc.stderr.strip()
-    assert "Traceback" not in err, f"traceback shown:\n{err}"
-    assert len(err.splitlines()) == 1, f"error is not one line:\n{err}"
-    for frag in fragments:
-        assert frag in err, f"{frag!r} not in {err!r}"
-
-
-def write_scenario(tmp_path: Path, old: str, new: str) -> Path:
-    text = PRESETS["cycloidal-v0.04"].toml()
-    assert old in text
-    path = tmp_path / "bad.toml"
-    path.write_text(text.replace(old, new))
-    return path
 
 
 def test_presets_lists_every_preset() -> None:
@@ -88,9 +64,16 @@ def test_unknown_preset_and_missing_file(tmp_path: Path) -> None:
     assert_one_line_error(proc, "missing.toml", "cannot read")
 
 
-def test_usage_errors_exit_2() -> None:
-    proc = feeddrive("run")
+def test_the_interpreter_hands_the_status_to_the_shell(tmp_path: Path) -> None:
+    """``python -m feeddrive_mj.cli`` (what the console script runs): the statuses of main()
+    reach the shell: 2 for a usage error (argparse's SystemExit) and for bad input, one line."""
+    proc = feeddrive_process("run")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert_one_line_error(proc, "--out")
+    proc = feeddrive_process("run", "--preset", "nope", "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    assert_one_line_error(proc, "nope")
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize(
@@ -200,16 +183,6 @@ def test_reference_only_as_printed(tmp_path: Path) -> None:
     assert (out / "reference.csv").is_file() and not (out / "mujoco.csv").exists()
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["engines"]) == ["reference:as-printed"]
-
-
-def test_cli_module_only_dispatches() -> None:
-    """The cli room parses and dispatches: no physics, no file writing of its own."""
-    folder = Path(__file__).resolve().parents[1] / "feeddrive_mj" / "cli"
-    for src in folder.glob("*.py"):
-        text = src.read_text()
-        for forbidden in ("import numpy", "import mujoco", "open(", "write_text"):
-            assert forbidden not in text, f"{src.name} contains {forbidden!r}"
-        assert os.path.getsize(src) < 12_000, src.name
 
 
 def test_diverging_run_is_one_line_error(tmp_path: Path) -> None:

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +30,7 @@ from feeddrive_mj.design.robustness import Condition, conditions, scaled_stiffne
 from feeddrive_mj.design.settings import RANKED, SHAPERS, Numerics, Settings, numerics
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.inputs.scenario import load_scenario
+from tests.cli_helpers import feeddrive
 
 PAPER = ("cycloidal", "constant-acceleration", "asymmetric-r0.25", "asymmetric-r0.75")
 #: A relative tolerance on times built from sums of segment times and shaper delays: rounding
@@ -359,10 +358,7 @@ def test_robustness_and_the_textbook_check_on_one_shaper():
 
 
 def _cli(*args: str, cwd: Path | None = None):
-    return subprocess.run(
-        [sys.executable, "-m", "feeddrive_mj.cli", *args],
-        capture_output=True, text=True, timeout=120, cwd=cwd,
-    )  # fmt: skip
+    return feeddrive(*args, cwd=cwd)
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ from feeddrive_mj import cli
 from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.runs.modes import FRF_COLUMNS, MODES_COLUMNS, modes_at, modes_map
-from tests.test_cli import assert_one_line_error, feeddrive
+from tests.cli_helpers import assert_one_line_error, feeddrive
 
 PAPER = preset("cycloidal-v0.01")
 SI = preset("si-high-speed-axis")

@@ -3,7 +3,8 @@ the parser gives a valid Scenario or a one-line ScenarioError naming the key, ne
 exception (docs/reliability.md).
 
 The examples are bounded (``max_examples``) and run without deadlines, so the file takes a few
-seconds; each example is deterministic given hypothesis' seed database.
+seconds; hypothesis runs derandomized (tests/conftest.py), so every run tries the same
+examples.
 """
 
 from __future__ import annotations

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +11,7 @@ import pytest
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.presets import PRESETS, preset
 from feeddrive_mj.inputs.sweep import load_sweep, scenario_id, sweep_from_dict
+from tests.cli_helpers import feeddrive
 
 HERE = Path(__file__).resolve().parent
 
@@ -152,20 +151,7 @@ def test_base_scenario_file_is_relative_to_the_sweep_file(tmp_path: Path) -> Non
 def test_cli_refuses_a_bad_sweep_file_in_one_line(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
     path.write_text('[base]\npreset = "cycloidal-v0.01"\n[sweep]\n"machine.k1" = [5.0, -1.0]\n')
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "feeddrive_mj.cli",
-            "sweep",
-            str(path),
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = feeddrive("sweep", str(path), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2, proc.stderr
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
