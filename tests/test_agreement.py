@@ -128,6 +128,7 @@ def test_unlike_scenarios_are_unlike_the_paper() -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_history_agreement(results, name: str) -> None:
     res = results[name]
     agree = agreement(res.mujoco, res.reference, res.scenario)
@@ -138,6 +139,7 @@ def test_history_agreement(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_peak_h1_agreement(results, name: str) -> None:
     res = results[name]
     agree = agreement(res.mujoco, res.reference, res.scenario)
@@ -146,6 +148,7 @@ def test_peak_h1_agreement(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_tracking(results, name: str) -> None:
     res = results[name]
     err = tracking_error(res.mujoco, res.scenario)["max_over_L"]
@@ -153,6 +156,7 @@ def test_tracking(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_equilibria_agree(results, name: str) -> None:
     """Both engines start from (and end at) the same static equilibrium."""
     res = results[name]
@@ -167,6 +171,7 @@ def test_equilibria_agree(results, name: str) -> None:
             assert abs(mj - ref) <= EQ_TOL * scale, f"{name} {which} {key}: {mj} vs {ref}"
 
 
+@pytest.mark.slow
 def test_signals_are_finite_and_on_one_grid(results) -> None:
     for name, res in results.items():
         assert np.array_equal(res.mujoco.time, res.reference.time), name

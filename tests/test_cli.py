@@ -140,6 +140,7 @@ def assert_interrupted(proc: subprocess.Popen, out: Path) -> None:
     assert not siblings, f"temporary files left: {siblings}"
 
 
+@pytest.mark.slow
 def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None:
     out = tmp_path / "run"
     # a 2000-time-unit window: the engines need well over 10 s, so the interrupt at 2 s always
@@ -152,6 +153,7 @@ def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.slow
 def test_signal_inside_mujoco_leaves_nothing(tmp_path: Path, sig: int) -> None:
     """The signal arrives once MuJoCo runs (its progress line says so): exit 130, no folder."""
     out = tmp_path / "run"

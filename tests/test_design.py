@@ -233,6 +233,7 @@ def reduced(tmp_path_factory):
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 def test_must_show_best_against_the_papers_best(reduced):
     _, _, doc = reduced
     assert doc["not_ranked"] == {"h5": {"set_by": "friction"}}
@@ -389,6 +390,7 @@ def test_compare_refuses_two_machines(tmp_path):
     assert proc.returncode == 2 and "machine.k1" in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow
 def test_the_robust_optimizer_judges_the_band(tmp_path):
     settings = Settings(
         bases=("polynomial-7",), shapers=("2-mode",), robustness=False, optimize_evaluations=2,

@@ -407,6 +407,7 @@ except KeyboardInterrupt:
 """
 
 
+@pytest.mark.slow
 def test_native_loop_stops_on_ctrl_c() -> None:
     # the compiled loop runs without the GIL and looks at pending signals every few thousand
     # steps: SIGINT raises KeyboardInterrupt in the run, not minutes later at its end

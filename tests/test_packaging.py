@@ -21,6 +21,9 @@ from pathlib import Path
 
 import pytest
 
+#: Every test here builds or installs the wheel (the slow tier).
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -49,6 +49,7 @@ def results(tmp_path_factory):
     return dict(zip(scenarios, runs, strict=True))
 
 
+@pytest.mark.slow
 def test_every_new_preset_is_here_and_the_cases_are_what_they_claim(results) -> None:
     assert len(NEW_PRESETS) == 7 and not set(NEW_PRESETS) & set(PAPER_PRESETS)
     assert set(NEW_PRESETS) <= set(PRESETS)
@@ -60,6 +61,7 @@ def test_every_new_preset_is_here_and_the_cases_are_what_they_claim(results) -> 
 
 
 @pytest.mark.parametrize("name", [*NEW_PRESETS, "shaped-backwards"])
+@pytest.mark.slow
 def test_mujoco_agrees_with_the_reference(results, name: str) -> None:
     res = results[name]
     agree = agreement(res.mujoco, res.reference, res.scenario)
@@ -87,6 +89,7 @@ def _jump(t: np.ndarray, x: np.ndarray, tb: float, n: int = 8) -> tuple[float, f
 
 
 @pytest.mark.parametrize("name", ["tabulated-reversal", "shaped-backwards"])
+@pytest.mark.slow
 def test_friction_changes_sign_where_the_table_reverses(results, name: str) -> None:
     """At each zero of V inside the move the guideway friction mu N sgn(V) flips, and the thrust
     jumps there, by the same amount in both engines.

@@ -425,6 +425,7 @@ def test_rk4_observed_order():
         assert ORDER_LO < o < ORDER_HI, f"RK4 observed order {orders}, errors {errs}"
 
 
+@pytest.mark.slow
 def test_default_tolerance_error():
     sc = preset("cycloidal-v0.01")
     tight = reference.simulate(sc, "corrected", rtol=TIGHT_RTOL)

@@ -114,6 +114,7 @@ def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     return name, variant, paths and a["info"]["nfev"] == b["info"]["nfev"], bad
 
 
+@pytest.mark.slow
 def test_every_preset_run_is_bit_identical() -> None:
     items = [(name, v) for name in PRESETS for v in reference.VARIANTS]
     for name, variant, ok, bad in map_ordered(_run_both, items, 2):
@@ -122,6 +123,7 @@ def test_every_preset_run_is_bit_identical() -> None:
 
 
 @pytest.mark.parametrize("fixes", FIX_SETS, ids=lambda fx: "+".join(sorted(fx)) or "none")
+@pytest.mark.slow
 def test_errata_fix_runs_are_bit_identical(fixes: frozenset) -> None:
     """Every fix set of the attribution study, on a short cycloidal run (T = 20, 5 after)."""
     sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
@@ -131,6 +133,7 @@ def test_errata_fix_runs_are_bit_identical(fixes: frozenset) -> None:
         assert same_bits(a["signals"][k], b["signals"][k]), f"{sorted(fixes)}: {k} differs"
 
 
+@pytest.mark.slow
 def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
     """numba made unimportable: one line on stderr for several models, the same results."""
     code = (

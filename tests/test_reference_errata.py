@@ -103,6 +103,7 @@ def test_fixes_are_validated():
     assert ReferenceModel(sc, "corrected", fixes=()).fixes == frozenset()
 
 
+@pytest.mark.slow
 def test_default_printed_is_unchanged():
     sc = cutting_scenario()
     for fixes in (None, frozenset()):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from feeddrive_reference.integration import ReferenceModel, program_segments
 from scipy.integrate import simpson
 
@@ -170,6 +171,7 @@ def test_linearization_error_is_small():
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_energy_balance_large_amplitude():
     sc = paper().replace(
         machine={"g": 0.05, "mu": 0.3},

@@ -312,6 +312,7 @@ def test_panel_plots_h1_of_each_engine_and_puts_the_cursor_on_it(result):
 # imageio's legacy ffmpeg reader leaves closing its pipes to the garbage collector.
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 @pytest.mark.filterwarnings("ignore::ResourceWarning")
+@pytest.mark.slow
 def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     import imageio.v2
     import imageio_ffmpeg

@@ -126,6 +126,7 @@ def test_sensitivity_scenarios_vary_one_key_each():
 # ------------------------------------------------------------------------------ the report
 
 
+@pytest.mark.slow
 def test_report_files_written(job):
     out, md, report = job
     assert md == out / "report.md" and md.is_file()
@@ -140,6 +141,7 @@ def test_report_files_written(job):
         assert not (out / "runs" / name / "response.png").exists(), "per-run PNG not skipped"
 
 
+@pytest.mark.slow
 def test_report_numbers_equal_csv_recomputation(job, runs):
     _, _, report = job
     for name, entry in report["scenarios"].items():
@@ -167,6 +169,7 @@ def test_report_numbers_equal_csv_recomputation(job, runs):
         assert _close(entry["tracking_error"]["max_abs"], te["max_abs"]), name
 
 
+@pytest.mark.slow
 def test_linear_modes_are_each_engines(job):
     """The report's modes are those of the engine they are labelled with.
 
@@ -190,6 +193,7 @@ def test_linear_modes_are_each_engines(job):
             assert modes[a] != modes[b], f"{a} and {b}: identical modes cannot be told apart"
 
 
+@pytest.mark.slow
 def test_report_has_the_frequency_map(job):
     """The report's frequency-versus-position map: the judged engines' modes over the whole
     travel, each mode's range bracketing its frequency at s_start, the engines in agreement."""
@@ -217,6 +221,7 @@ def test_report_has_the_frequency_map(job):
     assert "## Natural frequencies along the travel" in text and f"]({fmap['figure']})" in text
 
 
+@pytest.mark.slow
 def test_claim_verdicts_follow_from_their_numbers(job):
     _, _, report = job
     for c in report["claims"]:
@@ -244,6 +249,7 @@ def test_claim_verdicts_follow_from_their_numbers(job):
         assert c["engines_agree"] == (len(set(c["holds"].values())) == 1)
 
 
+@pytest.mark.slow
 def test_claims_1_to_4_use_the_report_peaks(job):
     """The claims' inputs are the scenario tables' peaks of the same engine and the presets of
     their roles (one set of numbers, not two)."""
@@ -270,6 +276,7 @@ def test_claims_1_to_4_use_the_report_peaks(job):
                     assert per[k] == p(name, e, sig, w), f"claim 4 {e} {sig} {w} {k}"
 
 
+@pytest.mark.slow
 def test_claim5_numbers_are_the_cycloidal_runs(job, runs):
     """Claim 5 is judged on h1 of the cycloidal v_max = 0.01 run of its own engine, with that
     engine's linear modes (recomputed from the CSV: exact data, so REL_TOL as above)."""
@@ -299,6 +306,7 @@ def test_claim5_numbers_are_the_cycloidal_runs(job, runs):
         }
 
 
+@pytest.mark.slow
 def test_sensitivity_study_at_the_defaults_gives_the_default_verdicts(job, runs):
     """The study run on the default runs (as if a variation were M = its default) must give the
     report's verdicts on its engine, and report a move where the default verdict differs (here
@@ -334,6 +342,7 @@ def test_linear_modes_uses_the_registry():
 # ------------------------------------------------------------------------------ figures
 
 
+@pytest.mark.slow
 def test_every_figure_exists_and_is_not_blank(job):
     import matplotlib.image as mpimg
 
@@ -393,6 +402,7 @@ def _check_line(line, resp, T, signal, window, what):
     assert xs[0] - t[0] <= SPAN_FRACTION * span and t[-1] - xs[-1] <= SPAN_FRACTION * span
 
 
+@pytest.mark.slow
 def test_figures_draw_the_right_signal_of_each_engine_and_preset(runs):
     """Each drawn line is identified by its colour (the program, i.e. preset) and width (the
     engine); its data must be that engine's signal of that preset in the panel's window."""
@@ -505,6 +515,7 @@ def test_claim5_does_not_hold_without_a_second_frequency_or_off_mode():
 # ------------------------------------------------------------------------------ README block
 
 
+@pytest.mark.slow
 def test_update_readme_rewrites_only_the_block(job, tmp_path):
     _, _, report = job
     readme = tmp_path / "README.md"
@@ -520,6 +531,7 @@ def test_update_readme_rewrites_only_the_block(job, tmp_path):
     assert update_readme(report, readme) and readme.read_text() == text, "not idempotent"
 
 
+@pytest.mark.slow
 def test_update_readme_without_markers_does_nothing(job, tmp_path):
     _, _, report = job
     readme = tmp_path / "README.md"

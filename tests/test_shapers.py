@@ -201,6 +201,7 @@ def test_mode_errors_are_one_line(tmp_path) -> None:
     assert resolve(loads_scenario(given)).motion.shapers[0].damping_ratio == 0.0
 
 
+@pytest.mark.slow
 def test_the_runner_resolves_and_the_written_scenario_reruns_the_same_program(tmp_path) -> None:
     (res,) = run_many([preset("cycloidal-v0.04-zvd-ei")], ["reference:corrected"], processes=1)
     assert res.scenario.motion.resolved and [s.mode for s in res.scenario.motion.shapers] == [2, 5]
@@ -274,6 +275,7 @@ def single_mode():
     return sc, modes, a0
 
 
+@pytest.mark.slow
 def test_single_mode_machine_has_one_mode_in_h1(single_mode) -> None:
     sc, modes, a0 = single_mode
     w = math.sqrt(sc.machine.k1 * sc.machine.l**2 / (2 * sc.machine.I_M))  # rigid-base pitch
@@ -288,6 +290,7 @@ def test_single_mode_machine_has_one_mode_in_h1(single_mode) -> None:
     assert residual < 1e-7  # the five modes describe the free vibration (linear: small motion)
 
 
+@pytest.mark.slow
 def test_zv_on_its_mode_leaves_vibration_at_the_engines_error_level(single_mode) -> None:
     """Both engines: the ZV-shaped move leaves 1e-7 of the unshaped move's pitch vibration.
 
@@ -306,6 +309,7 @@ def test_zv_on_its_mode_leaves_vibration_at_the_engines_error_level(single_mode)
 
 
 @pytest.mark.parametrize("kind", ["ZV", "ZVD", "EI"])
+@pytest.mark.slow
 def test_measured_robustness_follows_the_textbook_curve(single_mode, kind: str) -> None:
     """Residual ratio against frequency error: designed at (1 + err) times the true frequency,
     the measured pitch amplitude over the unshaped one equals V(omega, zeta) of the impulse

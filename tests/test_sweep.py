@@ -65,6 +65,7 @@ def table(out: Path, drop_wall: bool = True):
     return t.drop(["wall_time_s"]) if drop_wall else t
 
 
+@pytest.mark.slow
 def test_dask_cluster_rows_equal_local_processes_bit_for_bit(tmp_path: Path) -> None:
     from distributed import LocalCluster
 
@@ -107,6 +108,7 @@ def test_dask_cluster_rows_equal_local_processes_bit_for_bit(tmp_path: Path) -> 
     assert (tmp_path / "local" / "sweep_reference-corrected.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_speed_sweep_gives_the_cube_law_of_claim_1(tmp_path: Path) -> None:
     # The paper's claim 1 in one number. The cycloid's jerk jumps by 2 pi a_max / T at the
     # stop; a lightly damped mode left ringing by a jerk step has an amplitude proportional to
@@ -141,6 +143,7 @@ def test_speed_sweep_gives_the_cube_law_of_claim_1(tmp_path: Path) -> None:
     assert f"p = {fit['exponent']:.3g}" in panel.get_legend().get_texts()[0].get_text()
 
 
+@pytest.mark.slow
 def test_rerun_skips_finished_runs_and_adds_new_points(tmp_path: Path) -> None:
     small = write(tmp_path, GRID.replace('"machine.mu" = [0.05, 0.2]', '"machine.mu" = [0.05]'))
     out = tmp_path / "out"
@@ -169,6 +172,7 @@ def test_rerun_skips_finished_runs_and_adds_new_points(tmp_path: Path) -> None:
     assert float(np.max(np.abs(resp["h1"][window] - eq))) == row["h1_after_stop_10"]
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_keeps_finished_rows_and_resumes(tmp_path: Path) -> None:
     text = GRID.replace('"machine.mu" = [0.05, 0.2]', '"machine.mu" = [0.02, 0.04, 0.06, 0.08]')
     text = text.replace("num = 2", "num = 4").replace("32.0", "45.0")  # 16 runs of 45 units
@@ -235,6 +239,7 @@ def crash_at_high_friction(task: PointTask) -> PointOutcome:
     return run_point(task)
 
 
+@pytest.mark.slow
 def test_lost_worker_gives_error_rows_that_a_rerun_retries(tmp_path: Path, monkeypatch) -> None:
     path = write(tmp_path, GRID)
     out = tmp_path / "out"
