@@ -143,6 +143,7 @@ def test_every_preset_run_is_bit_identical() -> None:
 
 
 @pytest.mark.parametrize("fixes", FIX_SETS, ids=lambda fx: "+".join(sorted(fx)) or "none")
+@pytest.mark.slow
 def test_errata_fix_runs_are_bit_identical(fixes: frozenset) -> None:
     """Every fix set of the attribution study, on a short cycloidal run (T = 20, 5 after)."""
     sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
@@ -176,6 +177,7 @@ def test_compiled_fsum_is_pythons() -> None:
             assert same_bits(fsum(typed), math.fsum(values)), values
 
 
+@pytest.mark.slow
 def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
     """numba made unimportable: one line on stderr for several models, the same results."""
     code = (
