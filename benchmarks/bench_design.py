@@ -1,4 +1,4 @@
-"""Time ``feeddrive design`` of one preset with its defaults (both engines, robustness, report).
+"""Time ``feeddrive design`` of one preset with its defaults (the reference ranks, MuJoCo confirms).
 
 A script, not a test: runs the design ``--repeat`` times and prints, per run, the wall time of
 the whole design and of its batches, the number of engine runs and their summed wall time per
@@ -7,11 +7,13 @@ one reference run and of one MuJoCo run of the given program measured in the sam
 just before (a quiet machine's ~0.25 s and ~0.5 s), wall / engine sum (below 1: the two
 worker processes overlap the runs), and the CPU time of the design and its workers, which a
 busy machine inflates far less than the wall time (over the workers: the wall time on an idle
-machine, if the runs spread perfectly). Then min and median over the repeats. The budget is 60 s
-on a 2-core machine. With ``--check`` it also prints the must-show numbers of the last run.
+machine, if the runs spread perfectly). Then min and median over the repeats. The budget is 20 s
+on a 2-core machine for the default (``--engine reference``); ``--engine both`` times the full
+two-engine ranking. The load average is printed: on a shared machine the CPU time is the figure
+that carries over.
 
-    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--jobs N] [--repeat K]
-        [--optimize] [--out DIR]
+    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--engine E] [--jobs N]
+        [--repeat K] [--optimize] [--out DIR]
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-BUDGET_S = 60.0
+BUDGET_S = 20.0
 
 
 def _unit_runs(preset: str) -> dict[str, float]:
@@ -60,6 +62,7 @@ def _cpu() -> float:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--preset", default="cycloidal-v0.01")
+    p.add_argument("--engine", default="reference", choices=("reference", "mujoco", "both"))
     p.add_argument("--jobs", type=int, default=None)
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--optimize", action="store_true")
@@ -69,7 +72,10 @@ def main() -> int:
     from feeddrive_mj.design.report import design, summary_lines
 
     unit = _unit_runs(args.preset)
-    print(f"{os.cpu_count()} CPUs, jobs = {args.jobs or 'default'}, preset {args.preset}")
+    print(
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, jobs = "
+        f"{args.jobs or 'default'}, preset {args.preset}, engine {args.engine}"
+    )
     print(
         f"one run of the given program: reference {unit['reference:corrected']:.3f} s, "
         f"MuJoCo {unit['mujoco']:.3f} s"
@@ -79,7 +85,10 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             out = args.out if args.out is not None and k == args.repeat - 1 else Path(tmp)
             t0, c0 = time.perf_counter(), _cpu()
-            design(args.preset, out, optimize=args.optimize, jobs=args.jobs, progress=False)
+            design(
+                args.preset, out, args.engine, optimize=args.optimize, jobs=args.jobs,
+                progress=False,
+            )  # fmt: skip
             wall, cpu = time.perf_counter() - t0, _cpu() - c0
             timing = json.loads((out / "timing.json").read_text())
             lines = summary_lines(out / "design.json")

@@ -1,12 +1,14 @@
-"""Benchmark of the reference: the numba-compiled right-hand side against the pure-Python one.
+"""Benchmark of the reference: CyRK's compiled DOP853 against SciPy's, the same compiled kernel.
 
 A script, not a test (docs/benchmarks.md). Each repeat runs ``feeddrive_reference.simulate`` on
-the same preset and variant with ``compiled=True`` and ``compiled=False`` back to back (their
-order alternating), so each repeat gives one ratio measured under the same load; the script
-prints the minimum and the median over the repeats of the wall times, of the CPU times and of
-the per-repeat ratios, and whether the two paths gave the same signals bit for bit. With
-``--cold`` it also times the kernels' first build in a fresh process from an empty cache
-(numba compiles) and from the cache just written (numba loads), once each.
+the same preset and variant with ``integrator="cyrk"`` (the default) and ``integrator="scipy"``
+(the SciPy path, numba right-hand side) back to back (their order alternating), so each repeat
+gives one ratio measured under the same load; the script prints the minimum and the median over
+the repeats of the wall times, of the CPU times and of the per-repeat ratios, the number of
+right-hand-side calls of each path and the largest NRMSE between the two paths over the
+signals. With ``--cold`` it also times the kernels' first build in a fresh process from an
+empty cache (numba compiles the C callbacks CyRK calls) and from the cache just written
+(numba loads them), once each.
 
     .venv/bin/python benchmarks/bench_reference.py [--presets NAME ...] [--repeat N] [--cold]
 """
@@ -32,41 +34,37 @@ def timed(fn):
     return time.perf_counter() - w0, time.process_time() - c0, out
 
 
-def same_signals(a: dict, b: dict) -> bool:
-    """Whether two engine outputs hold the same signals and equilibria, bit for bit."""
-    import numpy as np
+def worst_nrmse(a: dict, b: dict) -> float:
+    """The largest NRMSE of one output against the other over the signals that move."""
+    from feeddrive_mj.analysis.metrics import nrmse
 
-    sig = all(
-        np.array_equal(a["signals"][k].view(np.int64), b["signals"][k].view(np.int64))
-        for k in a["signals"]
-    )
-    return sig and a["equilibrium_start"] == b["equilibrium_start"]
+    errs = [nrmse(a["signals"][k], b["signals"][k]) for k in a["signals"]]
+    return max(e for e in errs if e is not None)
 
 
 def bench_case(sc, variant: str, repeat: int) -> dict:
-    """Interleaved repeats of both paths on one scenario and variant."""
+    """Interleaved repeats of both integrators on one scenario and variant."""
     import feeddrive_reference as reference
 
-    rows = {"numba": [], "python": []}
-    identical = True
+    rows = {"cyrk": [], "scipy": []}
     for k in range(repeat):
-        order = ("numba", "python") if k % 2 == 0 else ("python", "numba")
+        order = ("cyrk", "scipy") if k % 2 == 0 else ("scipy", "cyrk")
         outs = {}
         for path in order:
             wall, cpu, outs[path] = timed(
-                lambda path=path: reference.simulate(sc, variant, compiled=path == "numba")
+                lambda path=path: reference.simulate(sc, variant, integrator=path)
             )
             rows[path].append((wall, cpu))
-        identical &= same_signals(outs["numba"], outs["python"])
-    nfev = outs["numba"]["info"]["nfev"]
-    return {"rows": rows, "identical": identical, "nfev": nfev}
+    nfev = (outs["cyrk"]["info"]["nfev"], outs["scipy"]["info"]["nfev"])
+    return {"rows": rows, "nrmse": worst_nrmse(outs["cyrk"], outs["scipy"]), "nfev": nfev}
 
 
 def cold_start() -> tuple[float, float]:
     """Seconds to make the kernels ready in a fresh process: empty cache, then warm cache."""
     code = (
         "import time; t = time.perf_counter()\n"
-        "from feeddrive_reference import compiled; compiled.kernels()\n"
+        "import feeddrive_reference as r\n"
+        "r.ReferenceModel.preload('corrected'); r.ReferenceModel.preload('as-printed')\n"
         "print(time.perf_counter() - t)\n"
     )
     out = []
@@ -101,43 +99,48 @@ def main() -> int:
     args = ap.parse_args()
 
     import feeddrive_reference as reference
-    from feeddrive_reference import compiled
+    from feeddrive_reference import compiled, cyrk
 
     from feeddrive_mj import engines
 
-    if compiled.kernels() is None:
-        print("numba is not installed: nothing to compare")
+    if compiled.kernels() is None or not cyrk.available():
+        print("numba or CyRK is not installed: nothing to compare")
         return 1
     print(
-        f"{os.cpu_count()} CPUs; rtol {reference.DEFAULT_RTOL:g}; {args.repeat} repeats; "
-        f"versions {package_versions()}"
+        f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.2f}; rtol "
+        f"{reference.DEFAULT_RTOL:g}; {args.repeat} repeats; versions {package_versions()}"
     )
     print(
-        f"{'preset':<28}{'variant':<12}{'nfev':>7}  {'numba wall min/med':>18}"
-        f"  {'python wall min/med':>19}  {'ratio wall min/med':>18}  {'ratio cpu min/med':>17}"
-        "  identical"
+        f"{'preset':<28}{'variant':<12}{'nfev cyrk/scipy':>16}  {'cyrk wall min/med':>17}"
+        f"  {'scipy wall min/med':>18}  {'ratio wall min/med':>18}  {'ratio cpu min/med':>17}"
+        "  NRMSE"
     )
-    totals: dict[str, list[list[float]]] = {"numba": [], "python": []}
+    totals: dict[str, list[list[float]]] = {"cyrk": [], "scipy": []}
+    worst = 0.0
     for name in args.presets:
         sc = engines.resolve(preset(name))
         for variant in args.variants:
-            reference.simulate(sc, variant)  # warm: program, statics, caches
+            for path in ("cyrk", "scipy"):  # warm: kernels, program, statics, caches
+                reference.simulate(sc, variant, integrator=path)
             res = bench_case(sc, variant, args.repeat)
-            nb, py = res["rows"]["numba"], res["rows"]["python"]
-            r_wall = [a[0] / b[0] for a, b in zip(nb, py, strict=True)]
-            r_cpu = [a[1] / b[1] for a, b in zip(nb, py, strict=True)]
+            cy, sp = res["rows"]["cyrk"], res["rows"]["scipy"]
+            r_wall = [a[0] / b[0] for a, b in zip(cy, sp, strict=True)]
+            r_cpu = [a[1] / b[1] for a, b in zip(cy, sp, strict=True)]
             for path, rows in res["rows"].items():
                 for k, (wall, _) in enumerate(rows):
                     if len(totals[path]) <= k:
                         totals[path].append([])
                     totals[path][k].append(wall)
+            worst = max(worst, res["nrmse"])
+            nfev = f"{res['nfev'][0]}/{res['nfev'][1]}"
             print(
-                f"{name:<28}{variant:<12}{res['nfev']:>7}  {_mm([w for w, _ in nb]):>18}"
-                f"  {_mm([w for w, _ in py]):>19}  {_mm(r_wall):>18}  {_mm(r_cpu):>17}"
-                f"  {'yes' if res['identical'] else 'NO'}"
+                f"{name:<28}{variant:<12}{nfev:>16}  {_mm([w for w, _ in cy]):>17}"
+                f"  {_mm([w for w, _ in sp]):>18}  {_mm(r_wall):>18}  {_mm(r_cpu):>17}"
+                f"  {res['nrmse']:.2e}"
             )
-    sums = [sum(a) / sum(b) for a, b in zip(totals["numba"], totals["python"], strict=True)]
-    print(f"{'all runs above, per repeat: numba / python wall':<66}{_mm(sums):>18}")
+    sums = [sum(a) / sum(b) for a, b in zip(totals["cyrk"], totals["scipy"], strict=True)]
+    print(f"{'all runs above, per repeat: cyrk / scipy wall':<76}{_mm(sums):>18}")
+    print(f"largest NRMSE between the two paths, any signal: {worst:.2e} (goal <= 1e-10)")
     if args.cold:
         build, load = cold_start()
         print(f"kernels ready in a fresh process: {build:.2f} s from an empty cache (compile),")

@@ -1,4 +1,4 @@
-"""Reference solution: Cheng & Shiu's feed-drive equations (eqs 12-21) as an ODE, with SciPy.
+"""Reference solution: Cheng & Shiu's feed-drive equations (eqs 12-21) as an ODE (DOP853).
 
 In the style of Drake's analytic benchmarks (``multibody/benchmarks/mass_damper_spring``):
 the machine, its coordinates, positive directions and units, then the equations' source.
@@ -58,14 +58,16 @@ module                 holds
 ``compiled``           the same right-hand side compiled with numba (bit-identical; cached on
                        disk), and the pure-Python fallback when numba is missing
 ``_kernels``           the numba kernels themselves (imported on first use)
-``integration``        :class:`ReferenceModel` (solve_ivp DOP853 piecewise, statics, state
-                       matrix, modes), :data:`DEFAULT_RTOL`
+``cyrk``               CyRK's compiled DOP853 on one segment (the default integrator)
+``integration``        :class:`ReferenceModel` (DOP853 piecewise with CyRK or SciPy, statics,
+                       state matrix, modes), :data:`DEFAULT_RTOL`, :data:`INTEGRATORS`
 ``convergence``        the convergence study of docs/convergence-reference.md
 ``linear``             the held machine's linear system (A, B, C) for the modes and the
                        cutting point's receptance (docs/modes.md)
 =====================  =====================================================================
 
-Imports numpy, scipy, numba (for the compiled right-hand side, on first use) and
+Imports numpy, scipy, numba and CyRK (for the compiled right-hand side and integrator, on first
+use) and
 ``feeddrive_mj.contract`` / ``.inputs`` / ``.motion`` / ``.analysis`` only (never MuJoCo or
 matplotlib).
 """
