@@ -228,9 +228,57 @@ def reduced(tmp_path_factory):
         robustness=False,
         optimize_evaluations=6,
     )
-    written = design("cycloidal-v0.01", out, settings=settings, optimize=True, jobs=2,
+    written = design("cycloidal-v0.01", out, "both", settings=settings, optimize=True, jobs=2,
                      progress=False)  # fmt: skip
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
+
+
+def test_the_confirmed_subset_and_its_section_by_hand():
+    """MuJoCo reruns the reference's top N, the given program and the paper's best, in the
+    reference's order; the report says which engine ranked and which confirmed."""
+    from feeddrive_mj.design import confirm
+
+    e = "reference:corrected"
+    doc = {
+        "deciding_engine": e,
+        "ranking": {e: ["a", "b", "c", "paper", "given"]},
+        "candidates": [{"name": n, "given": n == "given"} for n in "a b c paper given".split()],
+        "against_paper": {e: {"best_paper": "paper"}},
+        "settings": {"confirm": 2},
+    }
+    assert confirm.confirmed_names(doc, 2) == ["a", "b", "paper", "given"]
+    assert confirm.confirmed_names(doc, 0) == ["paper", "given"]
+    assert confirm.render(doc) == []  # no confirmation made
+    row = {"reference_rank": 1, "score": 0.5, "residual_difference": {"h1": 1e-4},
+           "nrmse": {"h1": 1e-8, "f_P": None}}  # fmt: skip
+    doc["confirmation"] = {
+        "ranked_by": e, "candidates": {"a": row}, "same_order": True,
+        "max_residual_difference": 1e-4, "max_nrmse": 1e-8,
+    }  # fmt: skip
+    text = "\n".join(confirm.render(doc))
+    assert "## MuJoCo confirms" in text and "the reference's top 2" in text
+    assert "| 1 | a | 0.5 | 1.00e-04 | 1.00e-08 |" in text and "the same order" in text
+
+
+@pytest.mark.slow
+def test_mujoco_confirms_the_reference_ranking(tmp_path):
+    """The default design: the reference ranks, MuJoCo reruns the stated subset and agrees.
+    Thresholds: the engines' residuals differ by at most 1.3e-3 relative over the 45 candidates
+    of the paper's machine (docs/design.md), so 1e-2 holds every candidate with margin and still
+    fails on a candidate run wrong; NRMSE <= 1e-5, 3x the largest seen (3.0e-6, the constant-
+    acceleration program at the design's RK4 step)."""
+    settings = Settings(
+        bases=("cycloidal", "polynomial-7"), shapers=("2-mode",), robustness=False, confirm=1
+    )
+    design("cycloidal-v0.01", tmp_path, settings=settings, jobs=2, progress=False)
+    doc = json.loads((tmp_path / "design.json").read_text(encoding="utf-8"))
+    assert doc["engines"] == ["reference:corrected"] and doc["settings"]["confirm"] == 1
+    c = doc["confirmation"]
+    top = doc["ranking"]["reference:corrected"][0]
+    assert list(c["candidates"]) == [n for n in doc["ranking"]["reference:corrected"]
+                                     if n in {top, "cycloidal"}]  # fmt: skip
+    assert c["same_order"] and c["max_residual_difference"] < 1e-2 and c["max_nrmse"] < 1e-5
+    assert "## MuJoCo confirms" in (tmp_path / "design.md").read_text(encoding="utf-8")
 
 
 @pytest.mark.slow

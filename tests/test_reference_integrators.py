@@ -199,3 +199,28 @@ def test_without_cyrk_scipy_runs_and_says_so_once() -> None:
     assert proc.stdout.splitlines()[0] == "['scipy', 'scipy']"
     notes = [ln for ln in proc.stderr.splitlines() if "CyRK does not import" in ln]
     assert len(notes) == 1, proc.stderr
+
+
+def test_the_cli_option_chooses_for_the_command_only(tmp_path) -> None:
+    """``--reference-integrator scipy`` reaches the run (summary.json records it) and leaves the
+    environment as it was after the command."""
+    import json
+
+    from cli_helpers import feeddrive
+
+    before = os.environ.get(REFERENCE_INTEGRATOR_ENV)
+    scenario = tmp_path / "short.toml"
+    sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
+    scenario.write_text(sc.to_toml(), encoding="utf-8")
+    out = tmp_path / "run"
+    proc = feeddrive(
+        "run", str(scenario), "--engine", "reference", "--reference-integrator", "scipy",
+        "--no-plot", "--out", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    text = (out / "summary.json").read_text(encoding="utf-8")
+    assert '"integrator": "scipy"' in text
+    assert json.loads(text)  # the whole file reads back
+    assert os.environ.get(REFERENCE_INTEGRATOR_ENV) == before
+    bad = feeddrive("run", str(scenario), "--reference-integrator", "rk4", "--out", str(out))
+    assert bad.returncode == 2 and "--reference-integrator" in bad.stderr
