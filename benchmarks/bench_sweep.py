@@ -14,7 +14,9 @@ Reports, as ratios of wall times measured in this one run (min and median over `
   time spent in engine runs, which other load on the machine does not lower) and the machine's
   own efficiency on a control task (a pure-Python loop, 2 processes against 1);
 - the wall time of ``--large`` reference-engine runs of the paper machine on 2 local worker
-  processes (a Latin-hypercube sample over mu and M; goal: 1000 runs in <= 5 min).
+  processes (a Latin-hypercube sample over mu and M; goal: 1000 runs in <= 30 s), with the CPU
+  time of the sweep and its workers (what carries over from a shared machine: over 2 workers,
+  the wall time an idle machine would take). ``--large-only`` skips the ratios.
 
 The scenarios are the paper's machine and cycloidal program (cycloidal-v0.01, T = 80) with
 ``t_end`` of ``--t-end`` (default: the preset's 120). Figures and the progress bar are off
@@ -73,6 +75,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--large", type=int, default=1000, help="runs of the large sweep (0: skip)")
     ap.add_argument("--t-end", type=float, default=120.0)
+    ap.add_argument("--large-only", action="store_true", help="only the large sweep")
     args = ap.parse_args()
 
     import tomllib
@@ -110,6 +113,14 @@ def main() -> None:
 
     swept(workers=1)  # the first sweep imports scipy.stats and pyarrow's readers, once
     print(f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.2f}; {package_versions()}")
+    if not args.large_only:
+        _ratios(args, sweep, direct, swept, busy)
+    if args.large:
+        _large(args, load)
+
+
+# long: the two phases of alternating measurements and their report
+def _ratios(args, sweep, direct, swept, busy) -> None:
     print(f"{args.points} points of cycloidal-v0.01 (t_end {args.t_end:g}) on {ENGINE}")
     # Phase 1, no Dask in this process (the pool forks it): direct, 1 worker, 2 processes, and
     # the machine's own parallel efficiency on a control task of about the same size
@@ -165,17 +176,32 @@ def main() -> None:
     report("busy fraction of 2 Dask workers", busy["dask"], "engines / (2 x wall)")
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
-    if args.large:
-        big = load(sweep_text(args.large, args.t_end, sample=True))
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            done = run_sweep(big, tmp, [ENGINE], workers=2, progress=True, figures=False)
-            wall_s = time.perf_counter() - t0
-        print(
-            f"{args.large} runs (t_end {args.t_end:g}) on 2 processes: {wall_s:.1f} s "
-            f"({wall_s / args.large * 1e3:.0f} ms per run; {done.errors} errors; goal <= 300 s; "
-            f"load average {os.getloadavg()[0]:.2f})"
+
+def _large(args, load) -> None:
+    """The large sweep on 2 processes: wall and CPU time (with the workers)."""
+    import resource
+
+    from feeddrive_mj.runs.sweep import run_sweep
+
+    def cpu() -> float:
+        own, kids = (
+            resource.getrusage(resource.RUSAGE_SELF),
+            resource.getrusage(resource.RUSAGE_CHILDREN),
         )
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    big = load(sweep_text(args.large, args.t_end, sample=True))
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        t0, c0 = time.perf_counter(), cpu()
+        done = run_sweep(big, tmp, [ENGINE], workers=2, progress=True, figures=False)
+        wall_s, cpu_s = time.perf_counter() - t0, cpu() - c0
+    print(
+        f"{args.large} runs (t_end {args.t_end:g}) on 2 processes: {wall_s:.1f} s "
+        f"({wall_s / args.large * 1e3:.0f} ms per run; {done.errors} errors; goal <= 30 s); "
+        f"CPU {cpu_s:.1f} s (/ 2 = {cpu_s / 2:.1f} s); load average {load0:.2f} -> "
+        f"{os.getloadavg()[0]:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -59,6 +59,7 @@ module                 holds
                        disk), and the pure-Python fallback when numba is missing
 ``_kernels``           the numba kernels themselves (imported on first use)
 ``cyrk``               CyRK's compiled DOP853 on one segment (the default integrator)
+``piecewise``          one segment on the model's integrator (CyRK or SciPy), the choice
 ``integration``        :class:`ReferenceModel` (DOP853 piecewise with CyRK or SciPy, statics,
                        state matrix, modes), :data:`DEFAULT_RTOL`, :data:`INTEGRATORS`
 ``convergence``        the convergence study of docs/convergence-reference.md
@@ -212,10 +213,8 @@ def simulate(
         (:class:`ReferenceModel`). ``info["rhs"]`` records which the segments used (a program
         piece the kernels do not evaluate runs on the Python path: ``"numba+python"``).
     integrator : str, optional
-        ``"cyrk"`` (CyRK's compiled DOP853) or ``"scipy"`` (``solve_ivp``'s), the same method,
-        tolerances and error norm (:data:`INTEGRATORS`); default
-        ``scenario.simulation.reference_integrator`` or :data:`DEFAULT_INTEGRATOR` (SciPy's
-        where CyRK does not import, said once). ``info["integrator"]`` records which ran.
+        One of :data:`INTEGRATORS` (``info["integrator"]`` records it); default
+        ``scenario.simulation.reference_integrator``, else :data:`DEFAULT_INTEGRATOR`.
 
     Returns
     -------
@@ -235,8 +234,7 @@ def simulate(
         rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
-    if integrator is None:
-        integrator = getattr(scenario.simulation, "reference_integrator", None)
+    integrator = integrator or scenario.simulation.reference_integrator
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled, integrator=integrator)
     prog = model.program
     y0 = model.static_state(prog.s_start)
@@ -247,9 +245,20 @@ def simulate(
     stats: dict[str, Any] = {}
     Y = model.integrate(y0, t, rtol=rtol, atol=atol, stats=stats)
     signals = _signals(model, t, Y)
+    return {
+        "t": t,
+        "signals": signals,
+        "equilibrium_start": eq_start,
+        "equilibrium_end": eq_end,
+        "info": _info(model, stats, rtol, atol),
+    }
+
+
+def _info(model: ReferenceModel, stats: dict[str, Any], rtol: float, atol: Any) -> dict:
+    """A run's ``info``: the solver, its settings and what it did (JSON-serialisable)."""
     info = {
         "engine": "reference",
-        "variant": variant,
+        "variant": model.variant,
         "solver": f"{_SOLVERS[stats['integrator']]}, piecewise between breakpoints",
         "integrator": stats["integrator"],
         "rhs": stats["rhs"],
@@ -257,18 +266,12 @@ def simulate(
         "atol": {k: float(x) for k, x in zip(STATE_NAMES, atol, strict=True)},
         "nfev": stats["nfev"],
         "segments": stats["segments"],
-        "breakpoints": [float(x) for x in prog.breakpoints],
+        "breakpoints": [float(x) for x in model.program.breakpoints],
         "friction_sign": "sgn(V) of the piece; right-continuous at breakpoints, sgn(0) = 0",
     }
     if model.fixes:
         info["fixes"] = sorted(model.fixes)
-    return {
-        "t": t,
-        "signals": signals,
-        "equilibrium_start": eq_start,
-        "equilibrium_end": eq_end,
-        "info": info,
-    }
+    return info
 
 
 #: What info["solver"] names for each integrator (and their mix, when a piece fell back).

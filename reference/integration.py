@@ -2,12 +2,11 @@
 
 :class:`ReferenceModel` holds one machine and one variant of the equations
 (:mod:`feeddrive_reference.equations`; ``"as-printed"`` or ``"corrected"``, see
-:data:`~feeddrive_reference.errata.VARIANTS`) and integrates them with
-DOP853 segment by segment: a :class:`~feeddrive_reference.segments.Segment` is an interval on
-which the motion program is one analytic expression, so that no step straddles a breakpoint.
-Two integrators (:data:`INTEGRATORS`), the same method with the same tolerances and error
-norm: CyRK's compiled DOP853 (``"cyrk"``, the default: :mod:`feeddrive_reference.cyrk`) and
-SciPy's ``solve_ivp`` (``"scipy"``). The right-hand side is the numba-compiled one
+:data:`~feeddrive_reference.errata.VARIANTS`) and integrates them with DOP853 segment by segment
+(:mod:`feeddrive_reference.piecewise`: CyRK's compiled one, the default, or SciPy's): a
+:class:`~feeddrive_reference.segments.Segment` is an interval on which the motion program is one
+analytic expression, so that no step straddles a breakpoint. The right-hand side is the
+numba-compiled one
 (:mod:`feeddrive_reference.compiled`) or, on the SciPy path and selectable, the pure-Python
 :meth:`ReferenceModel.rhs` that defines it.
 
@@ -15,7 +14,7 @@ State vector (paper frame, scenario units; :data:`~feeddrive_reference.equations
 
     y = (h1, h3, h5, theta_M, theta_B, h1', h3', h5', theta_M', theta_B')
 
-Imports numpy, scipy, the scenario, the segments and :mod:`feeddrive_mj.analysis.linear`.
+Imports numpy, the scenario, the segments and :mod:`feeddrive_mj.analysis.linear`.
 """
 
 from __future__ import annotations
@@ -28,9 +27,16 @@ from typing import Any
 
 import numpy as np
 from feeddrive_reference import compiled as compiled_rhs
-from feeddrive_reference import cyrk
+from feeddrive_reference import piecewise
 from feeddrive_reference.equations import Parameters, Solved, as_printed, corrected
 from feeddrive_reference.errata import check_fixes, check_variant
+from feeddrive_reference.piecewise import (
+    DEFAULT_INTEGRATOR,
+    INTEGRATORS,
+    METHOD,
+    ReferenceDivergenceError,
+    check_integrator,
+)
 from feeddrive_reference.segments import (
     Segment,
     hold_segments,
@@ -63,32 +69,6 @@ __all__ = [
 #: positions (docs/convergence-reference.md). 13x SciPy's floor ``100 * eps`` (2.2e-14),
 #: below which solve_ivp raises rtol with a warning.
 DEFAULT_RTOL = 3e-13
-
-#: Integration method (8th order Dormand-Prince with 7th order dense output).
-METHOD = "DOP853"
-
-#: The integrators of :data:`METHOD`: CyRK's compiled one and SciPy's ``solve_ivp``.
-INTEGRATORS = ("cyrk", "scipy")
-
-#: The default integrator; SciPy's where CyRK or numba does not import (said once on stderr).
-DEFAULT_INTEGRATOR = "cyrk"
-
-
-def check_integrator(integrator: str | None) -> str:
-    """The integrator to use: ``integrator`` checked, or the default that is available."""
-    if integrator is None:
-        if compiled_rhs.kernels() is not None and cyrk.available():
-            return DEFAULT_INTEGRATOR
-        return "scipy"
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator: must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
-    if integrator == "cyrk" and not (compiled_rhs.kernels() is not None and cyrk.available()):
-        raise ValueError("integrator: cyrk needs CyRK and numba (not importable)")
-    return integrator
-
-
-class ReferenceDivergenceError(RuntimeError):
-    """The reference integration failed or produced a non-finite state (one-line message)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -296,9 +276,8 @@ class ReferenceModel:
         atol : float or array, optional
             Absolute tolerance [state units]; default ``rtol * self.scales()``.
         stats : dict, optional
-            If given, receives ``nfev``, ``segments`` (number integrated), ``rhs`` (the
-            paths the segments used: ``numba``, ``python`` or ``numba+python``) and
-            ``integrator`` (``cyrk``, ``scipy`` or ``cyrk+scipy``).
+            If given, receives ``nfev``, ``segments`` (number integrated), and what the
+            segments used: ``rhs`` (e.g. ``numba+python``), ``integrator`` (``cyrk+scipy``).
 
         Returns
         -------
@@ -329,7 +308,7 @@ class ReferenceModel:
             te = t_eval[mask]
             t_stop = min(seg.t1, t_last)
             if t_stop > t:
-                Y, *record = self._integrate_segment(seg, t, t_stop, y, te, rtol, atol)
+                Y, *record = piecewise.segment(self, seg, t, t_stop, y, te, rtol, atol)
                 done.append(tuple(record))
                 out[:, mask] = Y[:, : te.size]
                 y = Y[:, -1].copy()
@@ -354,66 +333,6 @@ class ReferenceModel:
                 f"malformed initial state at t = {t0:.6g}"
             )
         return y
-
-    def _integrate_segment(
-        self,
-        seg: Segment,
-        t: float,
-        t_stop: float,
-        y: np.ndarray,
-        te: np.ndarray,
-        rtol: float,
-        atol: Any,
-    ) -> tuple[np.ndarray, int, str, str]:
-        """One integration on ``[t, t_stop]`` within ``seg``, sampled at ``te``.
-
-        Returns the states at ``te`` followed by the state at ``t_stop`` (once, when ``te``
-        ends there), the number of RHS calls, the right-hand side (``numba``, ``python``) and
-        the integrator (``cyrk``, ``scipy``).
-        """
-        grid = te if te.size and te[-1] == t_stop else np.append(te, t_stop)
-        if self.integrator == "cyrk" and compiled_rhs.supports(seg.piece):
-            return self._integrate_cyrk(seg, t, t_stop, y, grid, rtol, atol)
-        from scipy.integrate import solve_ivp  # the SciPy path only: its import costs a second
-
-        fun, args = self.segment_rhs(seg)
-        sol = solve_ivp(
-            fun, (t, t_stop), y, method=METHOD, t_eval=grid, args=args or None, rtol=rtol,
-            atol=atol,
-        )  # fmt: skip
-        if sol.status != 0 or sol.y.shape[1] != grid.size or not np.isfinite(sol.y).all():
-            t_fail = float(sol.t[-1]) if len(sol.t) else t  # a list when it fails early
-            self._diverged(t_fail, t, t_stop, sol.message)
-        return sol.y, sol.nfev, "python" if fun == self.rhs else "numba", "scipy"
-
-    def _integrate_cyrk(
-        self,
-        seg: Segment,
-        t: float,
-        t_stop: float,
-        y: np.ndarray,
-        grid: np.ndarray,
-        rtol: float,
-        atol: Any,
-    ) -> tuple[np.ndarray, int, str, str]:
-        """:meth:`_integrate_segment` with CyRK's DOP853 and the kernel's C callback."""
-        buf = self.segment_buffer(seg)
-        callback = compiled_rhs.kernels().callback(self.variant, float(buf[compiled_rhs.PIECE_AT]))
-        atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), y.shape)
-        try:
-            Y, _, after = cyrk.solve(callback.address, t, t_stop, y, grid, rtol, atol_arr, buf)
-        except cyrk.CyrkError as exc:
-            self._diverged(t, t, t_stop, str(exc))
-        if not np.isfinite(Y).all():
-            self._diverged(t, t, t_stop, "non-finite state")
-        return Y, int(after[compiled_rhs.NFEV_AT]), "numba", "cyrk"
-
-    def _diverged(self, t_fail: float, t: float, t_stop: float, message: str) -> None:
-        """Raise the one-line divergence error of a failed segment."""
-        raise ReferenceDivergenceError(
-            f"reference ({self.variant}): scenario {self.scenario.name!r} diverged "
-            f"after t = {t_fail:.6g} (segment {t:.6g}..{t_stop:.6g}): {message}"
-        )
 
     # ------------------------------------------------------------------ statics, modes
     def _held_accel(self, s: float) -> Callable[[ArrayLike], np.ndarray]:

@@ -1,0 +1,106 @@
+"""The integration of one segment: CyRK's compiled DOP853 or SciPy's, and the choice of the two.
+
+:func:`segment` integrates a :class:`~feeddrive_reference.integration.ReferenceModel` on one
+segment of its program with the model's integrator (:data:`INTEGRATORS`), sampled on a grid;
+:func:`check_integrator` resolves the choice. Both paths have the same method, tolerances, error
+norm and dense output (docs/convergence-reference.md, "The two integrators"). Imports numpy,
+the compiled kernels and CyRK's binding; SciPy on the SciPy path.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NoReturn
+
+import numpy as np
+from feeddrive_reference import compiled as compiled_rhs
+from feeddrive_reference import cyrk
+from feeddrive_reference.segments import Segment
+
+#: Integration method (8th order Dormand-Prince with 7th order dense output).
+METHOD = "DOP853"
+
+#: The integrators of :data:`METHOD`: CyRK's compiled one and SciPy's ``solve_ivp``.
+INTEGRATORS = ("cyrk", "scipy")
+
+#: The default integrator; SciPy's where CyRK or numba does not import (said once on stderr).
+DEFAULT_INTEGRATOR = "cyrk"
+
+
+def check_integrator(integrator: str | None) -> str:
+    """The integrator to use: ``integrator`` checked, or the default that is available."""
+    if integrator is None:
+        if compiled_rhs.kernels() is not None and cyrk.available():
+            return DEFAULT_INTEGRATOR
+        return "scipy"
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator: must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    if integrator == "cyrk" and not (compiled_rhs.kernels() is not None and cyrk.available()):
+        raise ValueError("integrator: cyrk needs CyRK and numba (not importable)")
+    return integrator
+
+
+class ReferenceDivergenceError(RuntimeError):
+    """The reference integration failed or produced a non-finite state (one-line message)."""
+
+
+def segment(
+    model: Any,
+    seg: Segment,
+    t: float,
+    t_stop: float,
+    y: np.ndarray,
+    te: np.ndarray,
+    rtol: float,
+    atol: Any,
+) -> tuple[np.ndarray, int, str, str]:
+    """One integration on ``[t, t_stop]`` within ``seg``, sampled at ``te``.
+
+    Returns the states at ``te`` followed by the state at ``t_stop`` (once, when ``te``
+    ends there), the number of RHS calls, the right-hand side (``numba``, ``python``) and
+    the integrator (``cyrk``, ``scipy``).
+    """
+    grid = te if te.size and te[-1] == t_stop else np.append(te, t_stop)
+    if model.integrator == "cyrk" and compiled_rhs.supports(seg.piece):
+        return _cyrk(model, seg, t, t_stop, y, grid, rtol, atol)
+    from scipy.integrate import solve_ivp  # the SciPy path only: its import costs a second
+
+    fun, args = model.segment_rhs(seg)
+    sol = solve_ivp(
+        fun, (t, t_stop), y, method=METHOD, t_eval=grid, args=args or None, rtol=rtol,
+        atol=atol,
+    )  # fmt: skip
+    if sol.status != 0 or sol.y.shape[1] != grid.size or not np.isfinite(sol.y).all():
+        t_fail = float(sol.t[-1]) if len(sol.t) else t  # a list when it fails early
+        _diverged(model, t_fail, t, t_stop, sol.message)
+    return sol.y, sol.nfev, "python" if fun == model.rhs else "numba", "scipy"
+
+
+def _cyrk(
+    model: Any,
+    seg: Segment,
+    t: float,
+    t_stop: float,
+    y: np.ndarray,
+    grid: np.ndarray,
+    rtol: float,
+    atol: Any,
+) -> tuple[np.ndarray, int, str, str]:
+    """:meth:`_integrate_segment` with CyRK's DOP853 and the kernel's C callback."""
+    buf = model.segment_buffer(seg)
+    callback = compiled_rhs.kernels().callback(model.variant, float(buf[compiled_rhs.PIECE_AT]))
+    atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), y.shape)
+    try:
+        Y, _, after = cyrk.solve(callback.address, t, t_stop, y, grid, rtol, atol_arr, buf)
+    except cyrk.CyrkError as exc:
+        _diverged(model, t, t, t_stop, str(exc))
+    if not np.isfinite(Y).all():
+        _diverged(model, t, t, t_stop, "non-finite state")
+    return Y, int(after[compiled_rhs.NFEV_AT]), "numba", "cyrk"
+
+
+def _diverged(model: Any, t_fail: float, t: float, t_stop: float, message: str) -> NoReturn:
+    """Raise the one-line divergence error of a failed segment."""
+    raise ReferenceDivergenceError(
+        f"reference ({model.variant}): scenario {model.scenario.name!r} diverged "
+        f"after t = {t_fail:.6g} (segment {t:.6g}..{t_stop:.6g}): {message}"
+    )
