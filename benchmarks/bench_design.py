@@ -10,7 +10,7 @@ busy machine inflates far less than the wall time (over the workers: the wall ti
 machine, if the runs spread perfectly). Then min and median over the repeats. The budget is 60 s
 on a 2-core machine. With ``--check`` it also prints the must-show numbers of the last run.
 
-    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--jobs N] [--repeat K]
+    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--workers N] [--repeat K]
         [--optimize] [--out DIR]
 """
 
@@ -60,7 +60,7 @@ def _cpu() -> float:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--preset", default="cycloidal-v0.01")
-    p.add_argument("--jobs", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None)
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--optimize", action="store_true")
     p.add_argument("--out", type=Path, default=None, help="keep the last run's files here")
@@ -69,7 +69,7 @@ def main() -> int:
     from feeddrive_mj.design.report import design, summary_lines
 
     unit = _unit_runs(args.preset)
-    print(f"{os.cpu_count()} CPUs, jobs = {args.jobs or 'default'}, preset {args.preset}")
+    print(f"{os.cpu_count()} CPUs, jobs = {args.workers or 'default'}, preset {args.preset}")
     print(
         f"one run of the given program: reference {unit['reference:corrected']:.3f} s, "
         f"MuJoCo {unit['mujoco']:.3f} s"
@@ -79,7 +79,7 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             out = args.out if args.out is not None and k == args.repeat - 1 else Path(tmp)
             t0, c0 = time.perf_counter(), _cpu()
-            design(args.preset, out, optimize=args.optimize, jobs=args.jobs, progress=False)
+            design(args.preset, out, optimize=args.optimize, workers=args.workers, progress=False)
             wall, cpu = time.perf_counter() - t0, _cpu() - c0
             timing = json.loads((out / "timing.json").read_text())
             lines = summary_lines(out / "design.json")
@@ -96,8 +96,8 @@ def main() -> int:
                   f"({v['seconds'] / v['runs']:.3f} s each)")  # fmt: skip
         print(f"  wall / engine sum            {wall / total:.3f}")
         # on an idle machine the wall time is about the CPU time over the workers
-        print(f"  CPU time (with the workers)  {cpu:7.2f} s; / {args.jobs or os.cpu_count()} "
-              f"workers = {cpu / (args.jobs or os.cpu_count()):.2f} s")  # fmt: skip
+        print(f"  CPU time (with the workers)  {cpu:7.2f} s; / {args.workers or os.cpu_count()} "
+              f"workers = {cpu / (args.workers or os.cpu_count()):.2f} s")  # fmt: skip
         print(f"  wall / one reference run     {wall / unit['reference:corrected']:.1f}")
         print(f"  wall / one MuJoCo run        {wall / unit['mujoco']:.1f}")
     print(f"wall over {len(walls)} runs: min {min(walls):.2f} s, median "

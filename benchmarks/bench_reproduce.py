@@ -9,7 +9,7 @@ own wall times (below 1 when the worker processes overlap the runs; what exceeds
 share is the files, figures, report and start-up), and the job's CPU time over its wall time
 (how much of the 2 cores it keeps busy). The budget is 10 s on a 2-core machine.
 
-    .venv/bin/python benchmarks/bench_reproduce.py [--jobs N] [--no-sensitivity] [--repeat K]
+    .venv/bin/python benchmarks/bench_reproduce.py [--workers N] [--no-sensitivity] [--repeat K]
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def one_job(jobs: int | None, sensitivity: bool) -> dict:
     cli = Path(sys.executable).with_name("feeddrive")
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [str(cli), "reproduce", "--out", tmp]
-        cmd += ["--jobs", str(jobs)] if jobs else []
+        cmd += ["--workers", str(jobs)] if jobs else []
         cmd += [] if sensitivity else ["--no-sensitivity"]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
@@ -51,14 +51,14 @@ def _mm(xs: list[float]) -> str:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--jobs", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None)
     p.add_argument("--no-sensitivity", action="store_true")
     p.add_argument("--repeat", type=int, default=3)
     args = p.parse_args()
 
-    runs = [one_job(args.jobs, not args.no_sensitivity) for _ in range(args.repeat)]
+    runs = [one_job(args.workers, not args.no_sensitivity) for _ in range(args.repeat)]
     walls = [r["wall"] for r in runs]
-    print(f"{os.cpu_count()} CPUs, jobs = {args.jobs or 'default'}, {args.repeat} repeats")
+    print(f"{os.cpu_count()} CPUs, jobs = {args.workers or 'default'}, {args.repeat} repeats")
     print(f"{'measure':<44}{'min':>8}{'median':>8}")
     verdict = "within" if min(walls) <= BUDGET_S else "OVER"
     print(f"{'process wall time [s]':<44}{_mm(walls)}   (budget {BUDGET_S:g} s: {verdict})")

@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
 
     backend = select_backend()
     t0 = time.perf_counter()
-    result = run(args.preset, engine="both")
+    result = run(args.preset)
     t_run = time.perf_counter() - t0
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -46,7 +46,7 @@ class Response:
     Attributes
     ----------
     engine : str
-        "mujoco", "reference:corrected" or "reference:as-printed".
+        The engine's registry name (``mujoco``, ``reference:corrected``, ...).
     time : ndarray
         Uniform output grid [time].
     signals : dict of ndarray
@@ -129,16 +129,3 @@ class Response:
         if missing:
             raise ValueError(f"{path}: missing column {missing[0]!r}")
         return cls(engine, cols["t"], {k: cols[k] for k in SIGNALS}, units or Units())
-
-
-def csv_name(engine: str) -> str:
-    """File name of an engine's CSV when several reference variants are written side by side.
-
-    mujoco.csv, reference.csv (corrected) and reference-as-printed.csv; with a single reference
-    variant, :meth:`RunResult.write` names it reference.csv whatever the variant.
-    """
-    if engine == "mujoco":
-        return "mujoco.csv"
-    if engine == "reference:corrected":
-        return "reference.csv"
-    return "reference-" + engine.split(":", 1)[1] + ".csv"

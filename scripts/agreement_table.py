@@ -40,7 +40,7 @@ COLUMNS = (
 def table(workers: int) -> str:
     """Run the presets and return the Markdown table."""
     engines = ["mujoco", "reference:corrected", "reference:as-printed"]
-    results = run_many([preset(n) for n in PAPER_PRESETS], engines, processes=workers)
+    results = run_many([preset(n) for n in PAPER_PRESETS], engines, workers=workers)
     head = [h for _, h in COLUMNS] + [
         "peak h1 just after the stop",
         "max \\|s - s_prog\\| / L",

@@ -115,7 +115,7 @@ SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UN
 @pytest.fixture(scope="module")
 def results():
     """Every scenario on MuJoCo and the corrected reference, over two processes."""
-    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], processes=2)
+    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(SCENARIOS, runs, strict=True))
 
 

@@ -98,8 +98,8 @@ def test_usage_errors_exit_2() -> None:
     [
         (("run",), "--out"),
         (("bogus",), "invalid choice"),
-        (("reproduce", "--jobs", "0"), "--jobs"),
-        (("reproduce", "--jobs", "x"), "--jobs"),
+        (("reproduce", "--workers", "0"), "--workers"),
+        (("reproduce", "--workers", "x"), "--workers"),
     ],
 )
 def test_usage_errors_are_one_line(args: tuple[str, ...], fragment: str) -> None:
@@ -188,10 +188,8 @@ def test_reference_only_as_printed(tmp_path: Path) -> None:
         "run",
         "--preset",
         "cycloidal-v0.04",
-        "--engine",
-        "reference",
-        "--reference-variant",
-        "as-printed",
+        "--engines",
+        "reference:as-printed",
         "--out",
         str(out),
         "--no-plot",
@@ -219,7 +217,7 @@ def test_diverging_run_is_one_line_error(tmp_path: Path) -> None:
         tmp_path, "t_end = 60.0\n", "t_end = 60.0\noutput_step = 0.2\ntimestep = 0.2\n"
     )
     out = tmp_path / "out"
-    proc = feeddrive("run", str(path), "--engine", "mujoco", "--out", str(out))
+    proc = feeddrive("run", str(path), "--engines", "mujoco", "--out", str(out))
     assert_one_line_error(proc, "diverged")
     assert not out.exists() or not any(out.iterdir())
 
@@ -258,11 +256,11 @@ def test_second_run_into_a_folder_is_refused_or_replaces_it_whole(tmp_path: Path
     args = ("run", "--preset", "cycloidal-v0.04", "--no-plot", "--out", str(out))
     assert feeddrive(*args).returncode == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    proc = feeddrive(*args, "--engine", "reference")
+    proc = feeddrive(*args, "--engines", "reference")
     assert proc.returncode == 2
     assert_one_line_error(proc, "--out", "not empty", "--replace")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # untouched
-    proc = feeddrive(*args, "--engine", "reference", "--replace")
+    proc = feeddrive(*args, "--engines", "reference", "--replace")
     assert proc.returncode == 0, proc.stderr
     # replaced whole: the first run's mujoco.csv is gone, the summary lists what is there
     assert sorted(p.name for p in out.iterdir()) == [
@@ -286,7 +284,7 @@ def test_unusable_out_is_refused_before_the_run(tmp_path: Path, out: str, fragme
     path = write_scenario(
         tmp_path, "t_end = 60.0\n", "t_end = 60.0\noutput_step = 0.2\ntimestep = 0.2\n"
     )
-    proc = feeddrive("run", str(path), "--engine", "mujoco", "--out", out.format(tmp=tmp_path))
+    proc = feeddrive("run", str(path), "--engines", "mujoco", "--out", out.format(tmp=tmp_path))
     assert proc.returncode == 2
     assert_one_line_error(proc, "--out", fragment)
     assert "Errno" not in proc.stderr
@@ -304,7 +302,7 @@ def test_budget_refusal_and_debug_keep_the_exit_codes(tmp_path: Path) -> None:
         tmp_path, "t_end = 60.0\n", "t_end = 60.0\noutput_step = 0.2\ntimestep = 0.2\n"
     )
     proc = feeddrive(
-        "--debug", "run", str(diverging), "--engine", "mujoco", "--out", str(tmp_path / "b")
+        "--debug", "run", str(diverging), "--engines", "mujoco", "--out", str(tmp_path / "b")
     )
     assert proc.returncode == 1 and "diverged" in proc.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "b").exists()

@@ -38,7 +38,7 @@ def runs():
     }
     from feeddrive_mj.inputs.scenario import scenario_from_dict
 
-    return run_many([base, scenario_from_dict(data)], ["mujoco"], processes=2)
+    return run_many([base, scenario_from_dict(data)], ["mujoco"], workers=2)
 
 
 def test_after_stop_counts_time_from_the_stop_and_removes_the_rest_state(runs):

@@ -229,7 +229,7 @@ def reduced(tmp_path_factory):
         robustness=False,
         optimize_evaluations=6,
     )
-    written = design("cycloidal-v0.01", out, settings=settings, optimize=True, jobs=2,
+    written = design("cycloidal-v0.01", out, settings=settings, optimize=True, workers=2,
                      progress=False)  # fmt: skip
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
@@ -279,7 +279,7 @@ def test_best_toml_loads_and_runs(reduced, scenario):
     best = best.replace(
         simulation={"rtol": num["reference_rtol"], "output_step": num["output_step"]}
     )
-    r = run(best, engine="reference").reference
+    r = run(best, engines="reference").reference
     after = (r.time > best.motion.T) & (
         r.time <= best.motion.T + doc["numerics"]["window_after_stop"]
     )
@@ -336,7 +336,7 @@ def test_robustness_and_the_textbook_check_on_one_shaper():
         bases=("cycloidal",), shapers=("ZV",), frequency_errors=(0.1,), end_fractions=(0.5,),
         textbook_errors=(),
     )  # fmt: skip
-    doc, plan, _ = run_design("cycloidal-v0.01", "reference", settings, jobs=2, progress=False)
+    doc, plan, _ = run_design("cycloidal-v0.01", "reference", settings, workers=2, progress=False)
     rob = doc["robustness"]
     assert [c["key"] for c in rob["conditions"]] == [c.key for c in conditions((0.1,), (0.5,))]
     for key in ("frequency+0.1", "end+0.5"):
@@ -398,7 +398,7 @@ def test_the_robust_optimizer_judges_the_band(tmp_path):
         bases=("polynomial-7",), shapers=("2-mode",), robustness=False, optimize_evaluations=2,
         optimize_band=0.1,
     )  # fmt: skip
-    written = design("cycloidal-v0.01", tmp_path, "reference", settings, optimize=True, jobs=2,
+    written = design("cycloidal-v0.01", tmp_path, "reference", settings, optimize=True, workers=2,
                      progress=False)  # fmt: skip
     doc = json.loads(written["design.json"].read_text(encoding="utf-8"))
     opt = doc["optimization"]

@@ -83,5 +83,5 @@ def test_reruns_are_bit_identical(engine_run) -> None:
 
 
 def test_unknown_engine_is_a_one_line_error() -> None:
-    with pytest.raises(ValueError, match="engine: 'bullet' is not one of mujoco"):
+    with pytest.raises(ValueError, match="engines: 'bullet' is not one of mujoco"):
         engines.get("bullet")

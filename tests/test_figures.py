@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from feeddrive_mj import engines
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.paper import figures
@@ -45,7 +46,7 @@ def test_response_plot_draws_each_engines_signal_in_the_engine_style():
     t = np.linspace(0.0, 60.0, 1201)
     responses = {
         "mujoco": _response("mujoco", t, 1.0),
-        "custom": _response("custom", t, 4.0),  # not in ENGINE_STYLE: drawn last, by its name
+        "custom": _response("custom", t, 4.0),  # not registered: drawn last, by its name
         "reference:as-printed": _response("reference:as-printed", t, 3.0),
         "reference:corrected": _response("reference:corrected", t, 2.0),
     }
@@ -62,7 +63,8 @@ def test_response_plot_draws_each_engines_signal_in_the_engine_style():
             for line, eng in zip(data, order, strict=True):
                 want = np.column_stack([t, responses[eng].signals[name]])
                 np.testing.assert_array_equal(line.get_xydata(), want, err_msg=f"{eng} {name}")
-                label, props = style.ENGINE_STYLE.get(eng, (eng, {}))
+                label, props = style.engine_look(eng, style.ENGINE_STYLE)
+                assert label == (engines.spec(eng).label if eng in engines.REGISTRY else eng)
                 assert line.get_label() == label
                 if "color" in props:
                     assert _same_color(line.get_color(), props["color"]), eng
@@ -116,7 +118,8 @@ def test_paper_figure_draws_each_program_and_engine_in_its_style(spec, fake_resu
             want = [
                 (i, prog, engine, props)
                 for i, prog in enumerate(spec.programs)
-                for engine, _, props in style.FIGURE_ENGINES
+                for engine in style.drawn_engines(sorted(engines.REGISTRY))
+                for props in [style.FIGURE_ENGINES[engines.spec(engine).style]]
             ]
             assert len(data) == len(want), (spec.name, signal, window)
             for line, (i, prog, engine, props) in zip(data, want, strict=True):

@@ -83,7 +83,7 @@ def test_modes_command_writes_the_map(tmp_path: Path) -> None:
 def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys) -> None:
     out = tmp_path / "si"
     code = cli.main(["modes", "--preset", "si-high-speed-axis", "--at", "0.2,0.45",
-                     "--engine", "mujoco", "--out", str(out)])  # fmt: skip
+                     "--engines", "mujoco", "--out", str(out)])  # fmt: skip
     assert code == 0, capsys.readouterr().err
     want = modes_map(SI, positions=[0.2, 0.45], engines=("mujoco",))
     _, rows = _rows(out / "modes.csv")

@@ -330,7 +330,7 @@ sc = preset("cycloidal-v0.01").replace(
     motion={"profile": "cycloidal", "duration": 1.0}, simulation={"t_end": 2.0}
 )
 # two forked worker processes and this one: the note is printed once in all
-results = run_many([sc, sc, sc], ["mujoco"], processes=2)
+results = run_many([sc, sc, sc], ["mujoco"], workers=2)
 paths = [r.responses["mujoco"].info["mujoco_path"] for r in results]
 paths.append(stepping.simulate(sc)["info"]["mujoco_path"])
 print(",".join(paths))
@@ -371,7 +371,7 @@ def test_cli_mujoco_path_is_recorded(tmp_path) -> None:
                     "run",
                     "--preset",
                     "cycloidal-v0.04",
-                    "--engine",
+                    "--engines",
                     "mujoco",
                     "--mujoco-path",
                     p,

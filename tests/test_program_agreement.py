@@ -45,7 +45,7 @@ def results(tmp_path_factory):
     tail = rest.split("\n", 1)[1].replace("t_end = 120.0", "t_end = 80.0")
     sc = loads_scenario(head + body + tail, name="shaped-backwards", base_dir=folder)
     scenarios = {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": sc}
-    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], processes=2)
+    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(scenarios, runs, strict=True))
 
 

@@ -106,10 +106,10 @@ def test_a_run_that_leaves_its_program_is_an_error_naming_the_key() -> None:
     within the bound, and so does a user step of PROGRAM_MIN_STEPS per scale (3.4e-6)."""
     coarse = with_steps(short(), 0.01 / 6)
     with pytest.raises(RunCheckError) as info:
-        feeddrive_mj.run(coarse, engine="mujoco")
+        feeddrive_mj.run(coarse, engines="mujoco")
     one_line(info.value, "simulation.timestep", "left its program")
-    ok = feeddrive_mj.run(short(), engine="both")  # checked: raises on a broken bound
-    err = feeddrive_mj.run(coarse, engine="mujoco", check=False).mujoco
+    ok = feeddrive_mj.run(short())  # checked: raises on a broken bound
+    err = feeddrive_mj.run(coarse, engines="mujoco", check=False).mujoco
     track = np.max(np.abs(err["s"] - coarse.program().evaluate(err.time)[0])) / 1e-5
     assert track > 10 * TRACKING_BOUND  # the old default was wrong: 4.3e-4, 43 times the bound
     good = np.max(np.abs(ok.mujoco["s"] - ok.scenario.program().evaluate(ok.mujoco.time)[0]))
@@ -117,11 +117,11 @@ def test_a_run_that_leaves_its_program_is_an_error_naming_the_key() -> None:
     d = short_dict()
     h = 0.01 / PROGRAM_MIN_STEPS
     d["simulation"].update(output_step=h, timestep=h)
-    feeddrive_mj.run(scenario_from_dict(d), engine="mujoco")  # admitted, and within the bound
+    feeddrive_mj.run(scenario_from_dict(d), engines="mujoco")  # admitted, and within the bound
 
 
 def test_non_finite_and_diverged_results_are_errors() -> None:
-    res = feeddrive_mj.run(short(), engine="reference")
+    res = feeddrive_mj.run(short(), engines="reference")
     ref = res.reference
     bad = dataclasses.replace(ref, signals={**ref.signals, "h1": ref["h1"].copy()})
     bad.signals["h1"][7] = np.nan
@@ -173,7 +173,7 @@ def test_the_estimates_match_the_runs() -> None:
     """MuJoCo's step count is exact; the reference's evaluations are an upper estimate within
     a factor 2 (measured 1.1 on the paper's presets)."""
     sc = preset("cycloidal-v0.04")
-    res = feeddrive_mj.run(sc, engine="both")
+    res = feeddrive_mj.run(sc)
     est = budget.estimate(sc, ["mujoco", "reference:corrected"])
     assert est.rk4_steps == res.mujoco.info["steps"]
     nfev = res.reference.info["nfev"]
@@ -182,12 +182,17 @@ def test_the_estimates_match_the_runs() -> None:
 
 
 def test_progress_lines_for_long_runs(capsys) -> None:
+    from feeddrive_mj.engines.costs import Cost
     from feeddrive_mj.runs.progress import heartbeat
     from feeddrive_mj.runs.runner import _progress_text
 
-    big = budget.Estimate(10, 3e6, 2e5, 1e3)
-    assert _progress_text(big, "mujoco", 1) == "about 3e+06 RK4 steps"
-    assert _progress_text(big, "reference:corrected", 1) is None  # short: no lines
+    costs = {
+        "mujoco": Cost("rk4_steps", 3e6, "RK4 steps"),
+        "reference:corrected": Cost("reference_fev", 2e5, "right-hand-side evaluations"),
+    }
+    big = budget.Estimate(10, 3e6, 2e5, 1e3, costs)
+    assert _progress_text(big, "mujoco") == "about 3e+06 RK4 steps"
+    assert _progress_text(big, "reference:corrected") is None  # short: no lines
     with heartbeat("x | mujoco", "about 3e+06 RK4 steps", interval=0.01):
         import time
 
@@ -250,11 +255,13 @@ def test_numpy_scalars_are_numbers() -> None:
         sc.replace(machine={"M": np.bool_(True)})
 
 
-def test_reference_variants_must_be_given() -> None:
-    with pytest.raises(ScenarioError, match="reference-variant: give at least one"):
-        feeddrive_mj.run("cycloidal-v0.01", engine="reference", reference_variant=[])
-    with pytest.raises(ScenarioError, match="at most once"):
-        feeddrive_mj.run("cycloidal-v0.01", reference_variant=["corrected", "corrected"])
+def test_engines_must_be_given_once_and_registered() -> None:
+    with pytest.raises(ScenarioError, match="engines: give at least one"):
+        feeddrive_mj.run("cycloidal-v0.01", engines=[])
+    with pytest.raises(ScenarioError, match="named twice"):
+        feeddrive_mj.run("cycloidal-v0.01", engines="reference,reference:corrected")
+    with pytest.raises(ScenarioError, match="engines: 'bogus' is not one of mujoco"):
+        feeddrive_mj.run("cycloidal-v0.01", engines="mujoco,bogus")
 
 
 def test_rtol_range_is_what_scipy_honours() -> None:
@@ -266,7 +273,7 @@ def test_rtol_range_is_what_scipy_honours() -> None:
     d["simulation"]["rtol"] = lo
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # SciPy warns when it clamps rtol
-        out = feeddrive_mj.run(scenario_from_dict(d), engine="reference").reference
+        out = feeddrive_mj.run(scenario_from_dict(d), engines="reference").reference
     assert out.info["rtol"] == lo
 
 
@@ -328,7 +335,7 @@ def test_docs_scenario_table_matches_the_code() -> None:
 
 # ----------------------------------------------------------------- 5. folders never mix
 def test_output_folder_is_complete_or_absent(tmp_path, monkeypatch) -> None:
-    res = feeddrive_mj.run(short(), engine="both")
+    res = feeddrive_mj.run(short())
     out = tmp_path / "run"
     res.write(out, plot=False)
     first = sorted(p.name for p in out.iterdir())
@@ -349,7 +356,7 @@ def test_output_folder_is_complete_or_absent(tmp_path, monkeypatch) -> None:
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("feeddrive_mj.runs.result.save_response_figure", interrupted)
+    monkeypatch.setattr("feeddrive_mj.viz.plots.save_response_figure", interrupted)
     with pytest.raises(KeyboardInterrupt):
         res.write(tmp_path / "never", plot=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no temporary folder left
@@ -384,8 +391,8 @@ def test_bad_out_is_refused_before_the_run(tmp_path, make, fragment) -> None:
 
 
 def test_summary_is_byte_identical_between_identical_runs(tmp_path) -> None:
-    a = feeddrive_mj.run(short(), engine="both")
-    b = feeddrive_mj.run(short(), engine="both")
+    a = feeddrive_mj.run(short())
+    b = feeddrive_mj.run(short())
     a.write(tmp_path / "a", plot=False)
     b.write(tmp_path / "b", plot=False)
     for name in ("summary.json", "scenario.toml", "mujoco.csv", "reference.csv"):

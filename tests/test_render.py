@@ -56,7 +56,7 @@ def result() -> RunResult:
     from feeddrive_mj.runs.runner import run
 
     sc = preset("cycloidal-v0.04").replace(simulation={"t_end": 30.0}, name="render-test")
-    return run(sc, engine="both")
+    return run(sc)
 
 
 def _offset_reference(result: RunResult, dh1: float) -> dict[str, Response]:

@@ -18,7 +18,6 @@ import pytest
 from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import agreement, peaks, tracking_error
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, paper_machine, preset
-from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.paper import beating, claims, experiments
 from feeddrive_mj.paper import figures as paper_figures
 from feeddrive_mj.paper.experiments import ENGINES, REFERENCES
@@ -31,10 +30,9 @@ from feeddrive_mj.paper.report import (
     update_readme,
 )
 from feeddrive_mj.paper.reproduce import linear_modes, sensitivity_study
-from feeddrive_mj.results import Response, csv_name
 from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.viz.plots import plt
-from feeddrive_mj.viz.style import FIGURE_COLORS, FIGURE_ENGINES
+from feeddrive_mj.viz.style import FIGURE_COLORS, FIGURE_ENGINES, drawn_engines
 
 #: report.json numbers vs the same numbers recomputed from the CSV files. The CSVs hold every
 #: float as its shortest round-trip decimal (exact) and JSON stores repr(float) (exact), so
@@ -60,18 +58,9 @@ def job(tmp_path_factory):
 def runs(job):
     """The job's runs read back from its files: RunResult by preset (CSV data is exact)."""
     out, _, _ = job
-    results = {}
-    for name in PAPER_PRESETS:
-        run_dir = out / "runs" / name
-        summary = json.loads((run_dir / "summary.json").read_text())
-        sc = scenario_from_dict(summary["parameters"])
-        resp = {}
-        for e in ENGINES:
-            r = Response.from_csv(run_dir / csv_name(e), e, sc.units)
-            r.equilibrium_start = summary["engines"][e]["equilibrium_start"]
-            r.equilibrium_end = summary["engines"][e]["equilibrium_end"]
-            resp[e] = r
-        results[name] = RunResult(sc, resp)
+    results = {name: RunResult.read(out / "runs" / name) for name in PAPER_PRESETS}
+    for r in results.values():
+        assert list(r.responses) == list(ENGINES)
     return results
 
 
@@ -136,7 +125,8 @@ def test_report_files_written(job):
     assert report["provenance"]["git_revision"]
     for name in PAPER_PRESETS:
         for e in ENGINES:
-            assert (out / "runs" / name / csv_name(e)).is_file(), f"{name}: {csv_name(e)} missing"
+            csv = engines.csv_names(ENGINES)[e]
+            assert (out / "runs" / name / csv).is_file(), f"{name}: {csv} missing"
         assert not (out / "runs" / name / "response.png").exists(), "per-run PNG not skipped"
 
 
@@ -396,7 +386,8 @@ def _check_line(line, resp, T, signal, window, what):
 def test_figures_draw_the_right_signal_of_each_engine_and_preset(runs):
     """Each drawn line is identified by its colour (the program, i.e. preset) and width (the
     engine); its data must be that engine's signal of that preset in the panel's window."""
-    engine_of_lw = {props["lw"]: e for e, _, props in FIGURE_ENGINES}
+    drawn_names = drawn_engines(ENGINES)
+    engine_of_lw = {FIGURE_ENGINES[engines.spec(e).style]["lw"]: e for e in drawn_names}
     for spec in FIGURES:
         preset_of_color = {c: p.preset for c, p in zip(FIGURE_COLORS, spec.programs, strict=False)}
         fig = paper_figures.draw(spec, runs)
@@ -409,7 +400,7 @@ def test_figures_draw_the_right_signal_of_each_engine_and_preset(runs):
                     (preset_of_color[ln.get_color()], engine_of_lw[ln.get_linewidth()])
                     for ln in lines
                 ]
-                expected = [(p.preset, e) for p in spec.programs for e, _, _ in FIGURE_ENGINES]
+                expected = [(p.preset, e) for p in spec.programs for e in drawn_names]
                 assert sorted(drawn) == sorted(expected), f"{spec.name} {signal} {window}"
                 for ln, (name, e) in zip(lines, drawn, strict=True):
                     r = runs[name]

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from feeddrive_mj.analysis.metrics import agreement, nrmse, peaks
-from feeddrive_mj.analysis.summary import summarize
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.provenance import AtomicPath, atomic_write_text
@@ -110,7 +109,7 @@ def test_summary_contents_and_json(tmp_path) -> None:
             "mujoco": Response.from_engine("mujoco", synthetic(), SC.units),
         },
     )
-    summary = summarize(res.scenario, res.responses)
+    summary = res.summary()
     assert summary["parameters"] == SC.to_dict()
     assert "mujoco" in summary["provenance"]["package_versions"]
     assert summary["agreement"]["mujoco vs reference:corrected"]["h1"]["nrmse"] == 0.0

@@ -202,7 +202,7 @@ def test_mode_errors_are_one_line(tmp_path) -> None:
 
 
 def test_the_runner_resolves_and_the_written_scenario_reruns_the_same_program(tmp_path) -> None:
-    (res,) = run_many([preset("cycloidal-v0.04-zvd-ei")], ["reference:corrected"], processes=1)
+    (res,) = run_many([preset("cycloidal-v0.04-zvd-ei")], ["reference:corrected"], workers=1)
     assert res.scenario.motion.resolved and [s.mode for s in res.scenario.motion.shapers] == [2, 5]
     res.write(tmp_path, plot=False)
     text = (tmp_path / "scenario.toml").read_text()
@@ -298,7 +298,7 @@ def test_zv_on_its_mode_leaves_vibration_at_the_engines_error_level(single_mode)
     """
     _, modes, a0 = single_mode
     sc = loads_scenario(_single_mode('[motion.shaper]\ntype = "ZV"\nmode = 2\n'))
-    (res,) = run_many([sc], ["mujoco", "reference:corrected"], processes=1)
+    (res,) = run_many([sc], ["mujoco", "reference:corrected"], workers=1)
     T = res.scenario.motion.T
     for name, resp in res.responses.items():
         a, _ = _pitch_amplitude(resp.time, resp.signals["h1"], resp.equilibrium_end["h1"], T, modes)

@@ -69,7 +69,7 @@ def test_dask_cluster_rows_equal_local_processes_bit_for_bit(tmp_path: Path) -> 
     from distributed import LocalCluster
 
     path = write(tmp_path, GRID)
-    common = ["sweep", str(path), "--engine", "reference", "--no-progress"]
+    common = ["sweep", str(path), "--engines", "reference", "--no-progress"]
     assert main([*common, "--out", str(tmp_path / "local"), "--workers", "2"]) == 0
     common.append("--no-figures")
     # MuJoCo too (its control callback is process-global): both engines on two short runs
@@ -175,7 +175,7 @@ def test_interrupted_sweep_keeps_finished_rows_and_resumes(tmp_path: Path) -> No
     path = write(tmp_path, text)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "feeddrive_mj.cli", "sweep", str(path), "--out", str(out)]
-    cmd += ["--engine", "reference", "--workers", "2", "--no-progress", "--no-figures"]
+    cmd += ["--engines", "reference", "--workers", "2", "--no-progress", "--no-figures"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     parts = out / "parts"
     deadline = time.monotonic() + 120

@@ -9,9 +9,9 @@ The peaks are those of summary.json (:func:`feeddrive_mj.analysis.metrics.peaks`
   the drive must deliver; the ``f_P`` peaks of summary.json are deviations from equilibrium);
 - ``move_time``: the program's move time T [time];
 - ``nrmse_<signal>_vs_<engine>``: on the row of engine X, the NRMSE of X against that engine
-  for each comparison pair (X, engine) of :func:`feeddrive_mj.analysis.summary.comparison_pairs`
-  (MuJoCo against each reference variant, as-printed against corrected), for the signals of
-  :data:`NRMSE_SIGNALS`.
+  for each comparison pair (X, engine) given (the registry's
+  :func:`feeddrive_mj.engines.comparison_pairs`: each simulator against each reference, the
+  other references against the corrected one), for the signals of :data:`NRMSE_SIGNALS`.
 
 A value that does not exist (a window with no sample, an NRMSE against a reference that does
 not move, a run that failed) is ``None``.
@@ -24,7 +24,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from feeddrive_mj.analysis.metrics import WINDOWS, nrmse, peaks
-from feeddrive_mj.analysis.summary import comparison_pairs
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.results import Response
 
@@ -41,15 +40,18 @@ def peak_columns() -> list[str]:
     return [f"{s}_{w}" for s in PEAK_SIGNALS for w in WINDOWS]
 
 
-def nrmse_columns(engines: Sequence[str]) -> list[str]:
-    """The NRMSE columns that a run on ``engines`` fills (none for a single engine)."""
-    refs = list(dict.fromkeys(b for _, b in comparison_pairs(engines)))
+Pairs = Sequence[tuple[str, str]]
+
+
+def nrmse_columns(pairs: Pairs) -> list[str]:
+    """The NRMSE columns that the comparison ``pairs`` fill (none for a single engine)."""
+    refs = list(dict.fromkeys(b for _, b in pairs))
     return [f"nrmse_{s}_vs_{b}" for b in refs for s in NRMSE_SIGNALS]
 
 
-def metric_columns(engines: Sequence[str]) -> list[str]:
-    """Every number column of a row, in table order."""
-    return [*peak_columns(), "f_P_max", "move_time", *nrmse_columns(engines)]
+def metric_columns(pairs: Pairs) -> list[str]:
+    """Every number column of a row, in table order (``pairs`` as for :func:`nrmse_rows`)."""
+    return [*peak_columns(), "f_P_max", "move_time", *nrmse_columns(pairs)]
 
 
 def engine_row(scenario: Scenario, response: Response) -> Row:
@@ -64,10 +66,11 @@ def engine_row(scenario: Scenario, response: Response) -> Row:
     return row
 
 
-def nrmse_rows(responses: Mapping[str, Response]) -> dict[str, Row]:
-    """The NRMSE columns per engine among ``responses`` (the engines that ran)."""
+def nrmse_rows(responses: Mapping[str, Response], pairs: Pairs) -> dict[str, Row]:
+    """The NRMSE columns per engine among ``responses`` (the engines that ran), for the
+    comparison ``pairs`` (engine, against)."""
     out: dict[str, Row] = {e: {} for e in responses}
-    for a, b in comparison_pairs(list(responses)):
+    for a, b in pairs:
         x, ref = responses[a], responses[b]
         if not np.array_equal(x.time, ref.time):
             raise ValueError(f"{a} and {b} are not on the same time grid")
@@ -76,7 +79,7 @@ def nrmse_rows(responses: Mapping[str, Response]) -> dict[str, Row]:
     return out
 
 
-def rows(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str, Row]:
+def rows(scenario: Scenario, responses: Mapping[str, Response], pairs: Pairs) -> dict[str, Row]:
     """Every metric column per engine: :func:`engine_row` and :func:`nrmse_rows` together."""
-    agree = nrmse_rows(responses)
+    agree = nrmse_rows(responses, pairs)
     return {e: {**engine_row(scenario, r), **agree[e]} for e, r in responses.items()}

@@ -1,4 +1,5 @@
-"""The content of ``summary.json``: peaks per engine and window, agreement, parameters.
+"""The content of ``summary.json``: peaks per engine and window, agreement, parameters; and
+the engines' agreement as an object (:class:`Agreement`, what ``RunResult.agreement()`` returns).
 
 The metrics are defined in :mod:`feeddrive_mj.analysis.metrics` (docs/metrics.md).
 """
@@ -6,6 +7,7 @@ The metrics are defined in :mod:`feeddrive_mj.analysis.metrics` (docs/metrics.md
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT, agreement, peaks, tracking_error
@@ -14,19 +16,104 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
 
 
-def comparison_pairs(names: Sequence[str]) -> list[tuple[str, str]]:
-    """(engine, reference) pairs to compare: MuJoCo against each reference variant, and the
-    as-printed variant against the corrected one."""
-    names = list(names)
-    refs = [n for n in names if n.startswith("reference:")]
-    pairs = [("mujoco", r) for r in refs if "mujoco" in names]
-    if "reference:as-printed" in names and "reference:corrected" in names:
-        pairs.append(("reference:as-printed", "reference:corrected"))
-    return pairs
+@dataclass(frozen=True)
+class PairAgreement:
+    """How closely ``engine`` follows ``against`` (docs/metrics.md).
+
+    Attributes
+    ----------
+    engine, against : str
+        Registry names (``mujoco`` against ``reference:corrected``).
+    nrmse : dict
+        Signal -> NRMSE over the whole grid (None where ``against`` does not move).
+    peak_error : dict
+        Signal -> window -> relative peak error (None where the peak of ``against`` is 0).
+    """
+
+    engine: str
+    against: str
+    nrmse: Mapping[str, float | None]
+    peak_error: Mapping[str, Mapping[str, float | None]]
+
+    @property
+    def name(self) -> str:
+        """``"<engine> vs <against>"``, its key in summary.json."""
+        return f"{self.engine} vs {self.against}"
+
+    def worst_nrmse(self, signals: Sequence[str]) -> float | None:
+        """The largest NRMSE among ``signals`` (None if none is defined)."""
+        values = [v for s in signals if (v := self.nrmse[s]) is not None]
+        return max(values) if values else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """summary.json's entry: signal -> ``{"nrmse", "peak_error"}``."""
+        return {
+            s: {"nrmse": self.nrmse[s], "peak_error": dict(self.peak_error[s])} for s in self.nrmse
+        }
 
 
-def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str, Any]:
-    """The content of summary.json: peaks per engine, agreement, parameters, provenance."""
+@dataclass(frozen=True)
+class Agreement:
+    """The engines' agreement in one run.
+
+    Attributes
+    ----------
+    pairs : tuple of PairAgreement
+        One per comparison pair, in the registry's order.
+    tracked : str or None
+        The simulator whose tracking error is given (None if no simulator ran).
+    tracking_error : dict or None
+        Its ``{"max_abs", "max_over_L"}`` (:func:`~feeddrive_mj.analysis.metrics.tracking`).
+    """
+
+    pairs: tuple[PairAgreement, ...]
+    tracked: str | None = None
+    tracking_error: Mapping[str, float] | None = None
+
+    def pair(self, engine: str, against: str) -> PairAgreement:
+        """The pair ``engine`` against ``against``.
+
+        Raises
+        ------
+        KeyError
+            Not a compared pair (the message names the pairs there are).
+        """
+        for p in self.pairs:
+            if (p.engine, p.against) == (engine, against):
+                return p
+        have = ", ".join(p.name for p in self.pairs) or "none"
+        raise KeyError(f"{engine} vs {against} was not compared (pairs: {have})")
+
+
+def agreement_of(
+    scenario: Scenario,
+    responses: Mapping[str, Response],
+    pairs: Sequence[tuple[str, str]],
+    tracked: str | None,
+) -> Agreement:
+    """The :class:`Agreement` of ``responses`` for the comparison ``pairs`` (arguments as for
+    :func:`summarize`)."""
+    out = []
+    for a, b in pairs:
+        ag = agreement(responses[a], responses[b], scenario)
+        nrmse = {s: v["nrmse"] for s, v in ag.items()}
+        out.append(PairAgreement(a, b, nrmse, {s: v["peak_error"] for s, v in ag.items()}))
+    track = None if tracked is None else tracking_error(responses[tracked], scenario)
+    return Agreement(tuple(out), tracked, track)
+
+
+def summarize(
+    scenario: Scenario,
+    responses: Mapping[str, Response],
+    pairs: Sequence[tuple[str, str]],
+    tracked: str | None,
+) -> dict[str, Any]:
+    """The content of summary.json: peaks per engine, agreement, parameters, provenance.
+
+    ``pairs`` are the (engine, against) pairs compared (the registry's
+    :func:`feeddrive_mj.engines.comparison_pairs`); ``tracked`` is the engine whose tracking
+    error is reported (a simulator), or None.
+    """
     sc = scenario
     T = sc.motion.T
     engines = {}
@@ -37,10 +124,7 @@ def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str
             "equilibrium_end": resp.equilibrium_end,
             "info": resp.info,
         }
-    agree = {
-        f"{a} vs {b}": agreement(responses[a], responses[b], sc)
-        for a, b in comparison_pairs(list(responses))
-    }
+    agree = agreement_of(sc, responses, pairs, tracked)
     out: dict[str, Any] = {
         "scenario": sc.name,
         "windows": {
@@ -50,10 +134,10 @@ def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str
         },
         "units": {"length": sc.units.length, "time": sc.units.time, "force": sc.units.force},
         "engines": engines,
-        "agreement": agree,
+        "agreement": {p.name: p.to_dict() for p in agree.pairs},
     }
-    if "mujoco" in responses:
-        out["tracking_error"] = tracking_error(responses["mujoco"], sc)
+    if agree.tracking_error is not None:
+        out["tracking_error"] = dict(agree.tracking_error)
     out["parameters"] = sc.to_dict()
     out["provenance"] = provenance()
     return out

@@ -32,8 +32,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         os.environ[engines.MUJOCO_PATH_ENV] = args.mujoco_path
     result = run(
         scenario,
-        engine=args.engine,
-        reference_variant=args.reference_variant,
+        engines=args.engines,
         budget=args.budget,
         progress=True,
     )
@@ -65,7 +64,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     report = reproduce(
         args.out,
         video=args.video,
-        jobs=args.jobs,
+        workers=args.workers,
         sensitivity=not args.no_sensitivity,
         publish=args.publish,
     )
@@ -92,7 +91,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    result = run(scenario, engine="both", budget=args.budget, progress=True)
+    result = run(scenario, budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
@@ -121,12 +120,11 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
 
 def cmd_modes(args: argparse.Namespace) -> int:
     """``feeddrive modes``; returns the exit status."""
-    from feeddrive_mj.runs.modes import engine_names, map_positions, modes_map, summary_lines
+    from feeddrive_mj.runs.modes import map_positions, modes_map, summary_lines
 
     scenario = _scenario(args)
     positions = map_positions(scenario, at=args.at, count=args.positions)
-    engines = engine_names(args.engine, args.reference_variant)
-    result = modes_map(scenario, positions, engines)
+    result = modes_map(scenario, positions, args.engines)
     written = result.write(args.out)
     print("\n".join(summary_lines(result)))
     print(f"wrote {', '.join(sorted(written))} to {args.out}")
@@ -149,18 +147,16 @@ def cmd_program(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
-    from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
     from feeddrive_mj.runs.sweep import run_sweep
 
     if args.scheduler not in (None, "local") and args.workers is not None:
         raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
-    names = engine_registry.expand(args.engine, args.reference_variant)
     sweep = load_sweep(args.sweep_file)  # every point validated before anything runs
     report = run_sweep(
         sweep,
         args.out,
-        names,
+        args.engines,
         workers=args.workers,
         scheduler=args.scheduler,
         keep_histories=args.keep_histories,
@@ -193,7 +189,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     check_size(args.size)
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
-    a, b = run_many(scenarios, ["mujoco"], processes=2)
+    a, b = run_many(scenarios, "mujoco", workers=2)
     facts = render_comparison(a, b, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "
@@ -209,7 +205,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 
     settings = Settings(optimize_band=args.optimize_band, robustness=not args.no_robustness)
     written = design(
-        _scenario(args), args.out, args.engine, settings, args.optimize, jobs=args.jobs
+        _scenario(args), args.out, args.engines, settings, args.optimize, workers=args.workers
     )
     for line in summary_lines(written["design.json"]):
         print(line)

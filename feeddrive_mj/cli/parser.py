@@ -77,11 +77,34 @@ def _positions(text: str) -> list[float]:
     return values
 
 
+def _engine_list(text: str) -> list[str]:
+    """argparse type: registry names separated by commas (``feeddrive_mj.engines.select``)."""
+    from feeddrive_mj import engines
+    from feeddrive_mj.checks import ScenarioError
+
+    try:
+        return engines.select(text)
+    except ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("engines: ")) from None
+
+
 def _add_engine_args(p: argparse.ArgumentParser) -> None:
     from feeddrive_mj import engines
 
-    p.add_argument("--engine", choices=engines.CHOICES, default="both")
-    p.add_argument("--reference-variant", choices=engines.REFERENCE_VARIANTS, default="corrected")
+    names = ", ".join([*engines.REGISTRY, *engines.ALIASES])
+    p.add_argument(
+        "--engines",
+        type=_engine_list,
+        default=None,
+        metavar="E1,E2",
+        help=f"engines, separated by commas: {names} (default {','.join(engines.DEFAULT)})",
+    )
+
+
+def _add_workers_arg(p: argparse.ArgumentParser, what: str = "processes") -> None:
+    p.add_argument(
+        "--workers", type=_positive_int, default=None, metavar="N", help=f"{what} (default: cores)"
+    )
 
 
 def _run(sub) -> None:
@@ -114,7 +137,7 @@ def _reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the main job: every paper preset, figures and report")
     p.add_argument("--out", type=_out_path, default=Path("out/reproduce"), metavar="DIR")
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
-    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
+    _add_workers_arg(p)
     p.add_argument(
         "--publish",
         action="store_true",
@@ -188,13 +211,7 @@ def _sweep(sub) -> None:
     p.add_argument("sweep_file", type=Path, metavar="SWEEP.toml", help="sweep file (docs/sweep.md)")
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
     _add_engine_args(p)
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help="processes (default: cores)",
-    )
+    _add_workers_arg(p)
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="Dask: 'local' or tcp://HOST:PORT"
     )
@@ -204,14 +221,12 @@ def _sweep(sub) -> None:
 
 
 def _design(sub) -> None:
-    from feeddrive_mj import engines
-
     p = sub.add_parser(
         "design", help="rank programs of the scenario's move time by residual vibration"
     )
     _add_scenario_args(p)
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
-    p.add_argument("--engine", choices=engines.CHOICES, default="both")
+    _add_engine_args(p)
     p.add_argument("--optimize", action="store_true", help="also tune the best program (SciPy)")
     p.add_argument(
         "--optimize-band",
@@ -221,7 +236,7 @@ def _design(sub) -> None:
         help="tune for the worst of frequency errors -B, 0, +B (e.g. 0.1; default 0)",
     )
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness study")
-    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
+    _add_workers_arg(p)
 
 
 #: Each command's arguments, in the order ``feeddrive --help`` lists them.

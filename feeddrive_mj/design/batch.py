@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.contract import EngineOutput
 from feeddrive_mj.design.modal import deviation, state_at
 from feeddrive_mj.design.settings import KEPT, RANKED
@@ -119,21 +120,23 @@ def perform(task: Task) -> Measured:
 
 def run_tasks(
     tasks: Sequence[Task],
-    processes: ExecutorLike = None,
+    workers: ExecutorLike = None,
     on_done: Callable[[Task, Measured], None] | None = None,
 ) -> dict[Hashable, Measured]:
     """Run every task, spread over processes; results by task key.
 
-    MuJoCo tasks go first: they are the longest, so the pool ends with the short ones and no
-    worker waits long for the last.
+    The slowest engine's tasks go first (the registry's ``pool_order``), so the pool ends with
+    the short ones and no worker waits long for the last.
     """
     keys = [t.key for t in tasks]
     if len(set(keys)) != len(keys):
         raise ValueError("run_tasks: task keys must be unique")
-    order = sorted(range(len(tasks)), key=lambda i: (tasks[i].engine != "mujoco", i))
+    order = sorted(
+        range(len(tasks)), key=lambda i: (engine_registry.spec(tasks[i].engine).pool_order, i)
+    )
     ordered = [tasks[i] for i in order]
     results: dict[Hashable, Measured] = {}
-    for i, m in map_unordered(perform, ordered, processes):
+    for i, m in map_unordered(perform, ordered, workers):
         results[ordered[i].key] = m
         if on_done is not None:
             on_done(ordered[i], m)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +44,6 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike
 from feeddrive_mj.runs.runner import resolve_scenario
 
-REFERENCE = "reference:corrected"
 Runs = Mapping[Hashable, Measured]
 
 
@@ -57,10 +56,10 @@ class _Progress:
         self.bar = tqdm(desc="design runs", unit="run", file=sys.stderr, disable=not enabled)
         self.walls: dict[str, list[float]] = {}
 
-    def run(self, tasks: list[Task], jobs: ExecutorLike) -> dict[Hashable, Measured]:
+    def run(self, tasks: list[Task], workers: ExecutorLike) -> dict[Hashable, Measured]:
         self.bar.total = (self.bar.total or 0) + len(tasks)
         self.bar.refresh()
-        return run_tasks(tasks, jobs, self._done)
+        return run_tasks(tasks, workers, self._done)
 
     def _done(self, task: Task, m: Measured) -> None:
         self.walls.setdefault(task.engine, []).append(m.wall)
@@ -76,10 +75,10 @@ class _Progress:
 
 def run_design(
     scenario: Scenario | str | Path,
-    engine: str = "both",
+    engines: str | Sequence[str] | None = None,
     settings: Settings | None = None,
     optimize: bool = False,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
     progress: bool = True,
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
@@ -96,24 +95,24 @@ def run_design(
     settings = settings or Settings()
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
-    engines = tuple(engine_registry.expand(engine, "corrected"))
-    decider = REFERENCE if REFERENCE in engines else "mujoco"
+    engines = tuple(engine_registry.select(engines))
+    decider = engine_registry.judge(engines) or engines[0]
     bar = _Progress(progress)
     try:
         basis = modal_basis(sc, sc.motion.s_end)
         num = numerics(sc.machine, float(basis.frequencies.min()), settings)
-        given = bar.run(given_tasks(sc, engines, num), jobs)
+        given = bar.run(given_tasks(sc, engines, num), workers)
         doc = _given_section(sc, engines, decider, given, basis)
         modes = tuple(Mode(**m) for m in doc["dominant_modes"])
         cands = plan_candidates(sc, modes, settings)
         conds = conditions(settings.frequency_errors, settings.end_fractions)
         plan = Plan(sc, engines, decider, num, settings, modes, tuple(cands), tuple(conds))
         t1 = time.perf_counter()
-        main = bar.run(main_tasks(plan), jobs)
+        main = bar.run(main_tasks(plan), workers)
         t2 = time.perf_counter()
         doc.update(_ranking_section(plan, main, doc))
         bests = sorted({doc["ranking"][e][0] for e in engines})
-        best = bar.run(best_tasks(plan, bests), jobs)
+        best = bar.run(best_tasks(plan, bests), workers)
         doc["best_effects"] = _best_effects(plan, main, best, bests)
         if settings.robustness:
             doc["robustness"] = _robustness_section(plan, main, doc)
@@ -122,7 +121,7 @@ def run_design(
         if optimize:
             from feeddrive_mj.design.optimize import optimize_best
 
-            doc["optimization"] = optimize_best(plan, doc, jobs)
+            doc["optimization"] = optimize_best(plan, doc, workers)
     finally:
         bar.close()
     doc["numerics"] = num.to_dict()
@@ -214,6 +213,10 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
     paper's best."""
     ranked, floors, given = doc["ranked_signals"], doc["floors"], doc["given_residual"]
     rows, scores = [], {e: {} for e in plan.engines}
+    pairs = engine_registry.comparison_pairs(plan.engines)
+    top = engine_registry.judge(plan.engines)
+    # the first engine compared against the judge (a simulator against the reference)
+    pair = next((p for p in pairs if p[1] == top), pairs[0] if pairs else None)
     for c in plan.candidates:
         row = {
             "name": c.name,
@@ -235,8 +238,8 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
                 "during": m.during,
                 "peak_thrust": m.peak_thrust,
             }
-        if "mujoco" in plan.engines and REFERENCE in plan.engines:
-            mj, ref = runs[("rank", c.name, "mujoco")], runs[("rank", c.name, REFERENCE)]
+        if pair is not None:
+            mj, ref = runs[("rank", c.name, pair[0])], runs[("rank", c.name, pair[1])]
             row["agreement"] = {
                 "nrmse": {n: nrmse_kept(mj, ref, n) for n in KEPT},
                 "residual_difference": {
@@ -249,8 +252,8 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
         for e in plan.engines:
             row["engines"][e]["rank"] = orders[e].index(row["name"]) + 1
     out: dict[str, Any] = {"candidates": rows, "ranking": orders}
-    if len(plan.engines) == 2:
-        out["agreement"] = agreement(orders["mujoco"], orders[REFERENCE], top=5)
+    if pair is not None:
+        out["agreement"] = agreement(orders[pair[0]], orders[pair[1]], top=5)
     paper = [r for r in rows if r["paper"]]
     if not paper:  # none of the paper's programs among the bases chosen
         return out

@@ -127,7 +127,7 @@ def _s_curve(candidate: Candidate, plan: Plan) -> Parametric:
     )
 
 
-def _floors(plan: Plan, doc: Mapping[str, Any], errors: Sequence[float], jobs: ExecutorLike):
+def _floors(plan: Plan, doc: Mapping[str, Any], errors: Sequence[float], workers: ExecutorLike):
     """Floors of the robustness engine at each band error (friction-off probe runs)."""
     e = plan.robust_engine
     out = {0.0: doc["floors"][e]}
@@ -142,7 +142,7 @@ def _floors(plan: Plan, doc: Mapping[str, Any], errors: Sequence[float], jobs: E
         tasks.append(Task(("on", err), plan.run_scenario(given, machine=machine), e, True))
         off = {**machine, **friction[0][1]["machine"]}
         tasks.append(Task(("off", err), plan.run_scenario(given, machine=off), e, True))
-    runs = run_tasks(tasks, jobs)
+    runs = run_tasks(tasks, workers)
     for err in others:
         out[err] = {
             n: difference_peak(runs[("on", err)], runs[("off", err)], n, plan.T)
@@ -151,7 +151,7 @@ def _floors(plan: Plan, doc: Mapping[str, Any], errors: Sequence[float], jobs: E
     return out
 
 
-def _objective(plan, doc, errors, floors, jobs) -> Callable[[Candidate], tuple[float, dict]]:
+def _objective(plan, doc, errors, floors, workers) -> Callable[[Candidate], tuple[float, dict]]:
     e = plan.robust_engine
     given, ranked = doc["given_residual"][e], doc["ranked_signals"]
 
@@ -160,14 +160,14 @@ def _objective(plan, doc, errors, floors, jobs) -> Callable[[Candidate], tuple[f
         for err in errors:
             extra = {"machine": scaled_stiffness(plan.scenario, err)} if err else {}
             tasks.append(Task(err, plan.run_scenario(c, **extra), e))
-        runs = run_tasks(tasks, jobs)
+        runs = run_tasks(tasks, workers)
         scores = {err: score(runs[err].residual, given, floors[err], ranked) for err in errors}
         return max(scores.values()), scores
 
     return evaluate
 
 
-def optimize_best(plan: Plan, doc: Mapping[str, Any], jobs: ExecutorLike = None) -> dict:
+def optimize_best(plan: Plan, doc: Mapping[str, Any], workers: ExecutorLike = None) -> dict:
     """Tune the best fixed candidate (module docstring); the section of design.json."""
     from scipy.optimize import minimize
 
@@ -178,7 +178,7 @@ def optimize_best(plan: Plan, doc: Mapping[str, Any], jobs: ExecutorLike = None)
     param = parametrize(start, plan)
     b = plan.settings.optimize_band
     errors = (0.0,) if b == 0.0 else (-b, 0.0, b)
-    evaluate = _objective(plan, doc, errors, _floors(plan, doc, errors, jobs), jobs)
+    evaluate = _objective(plan, doc, errors, _floors(plan, doc, errors, workers), workers)
     history: list[float] = []
 
     def fun(x: np.ndarray) -> float:
@@ -208,7 +208,7 @@ def optimize_best(plan: Plan, doc: Mapping[str, Any], jobs: ExecutorLike = None)
         },
     )
     tuned = param.make(res.x)
-    runs = run_tasks([Task(en, plan.run_scenario(tuned), en) for en in plan.engines], jobs)
+    runs = run_tasks([Task(en, plan.run_scenario(tuned), en) for en in plan.engines], workers)
     engines = {}
     for en in plan.engines:
         s_tuned = score(

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,10 +45,10 @@ DRAWN_BEST = 3
 def design(
     scenario: Scenario | str | Path,
     out: str | Path,
-    engine: str = "both",
+    engines: str | Sequence[str] | None = None,
     settings: Settings | None = None,
     optimize: bool = False,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
     progress: bool = True,
 ) -> dict[str, Path]:
     """Run the design study (:func:`feeddrive_mj.design.job.run_design`) and write its files.
@@ -57,8 +58,8 @@ def design(
     dict
         File name -> path of everything written.
     """
-    doc, plan, timing = run_design(scenario, engine, settings, optimize, jobs, progress)
-    return write(doc, plan, timing, Path(out), jobs)
+    doc, plan, timing = run_design(scenario, engines, settings, optimize, workers, progress)
+    return write(doc, plan, timing, Path(out), workers)
 
 
 def summary_lines(design_json: str | Path) -> list[str]:
@@ -137,9 +138,9 @@ def write(
     plan: Plan,
     timing: dict[str, float],
     out: Path,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
 ) -> dict[str, Path]:
-    """Write every output file of a finished design into ``out`` (figures drawn by ``jobs``
+    """Write every output file of a finished design into ``out`` (figures drawn by ``workers``
     worker processes)."""
     wall0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -149,7 +150,7 @@ def write(
             out / f"{role}.toml", scenario_file(plan, cand, role)
         )
     doc = {**doc, "files": sorted({*written, "design.json", "design.md"})}
-    figures = _figures(doc, plan, out / "figures", jobs)
+    figures = _figures(doc, plan, out / "figures", workers)
     written.update({f"figures/{p.name}": p for p in figures})
     doc["files"] = sorted({*doc["files"], *(f"figures/{p.name}" for p in figures)})
     written["design.json"] = atomic_write_text(out / "design.json", _json(doc))
@@ -181,7 +182,7 @@ def _draw(task: _Figure) -> Path:
     return task()
 
 
-def _figures(doc: dict[str, Any], plan: Plan, folder: Path, jobs: ExecutorLike) -> list[Path]:
+def _figures(doc: dict[str, Any], plan: Plan, folder: Path, workers: ExecutorLike) -> list[Path]:
     e = doc["deciding_engine"]
     tasks = [_Figure("ranking_figure", (doc,), folder / "ranking.png")]
     if "robustness" in doc:
@@ -198,4 +199,4 @@ def _figures(doc: dict[str, Any], plan: Plan, folder: Path, jobs: ExecutorLike) 
     curves = {name: kinematics(by_name[name]) for name in drawn}
     tasks.append(_Figure("programs_figure", (curves, plan.scenario), folder / "programs.png"))
     folder.mkdir(parents=True, exist_ok=True)
-    return map_ordered(_draw, tasks, jobs)
+    return map_ordered(_draw, tasks, workers)

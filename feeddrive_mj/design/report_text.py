@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.design.effects import EFFECT_SHARE, FRICTION
 
 
@@ -23,7 +24,7 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
 
 
 def _engine_label(e: str) -> str:
-    return "MuJoCo" if e == "mujoco" else "reference (corrected)"
+    return engine_registry.spec(e).label
 
 
 def render_markdown(doc: Mapping[str, Any]) -> str:

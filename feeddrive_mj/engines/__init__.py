@@ -1,17 +1,25 @@
 """The engines, by name: the one registry that the runner, the CLI, reproduce and scripts use.
 
-=========================  ===============================================================
-name                       engine
-=========================  ===============================================================
-``mujoco``                 the MJCF model in MuJoCo, RK4 (:mod:`feeddrive_mj.engines.mujoco`)
-``reference:corrected``    the paper's equations, every erratum fixed (SciPy DOP853)
-``reference:as-printed``   the equations as printed, OCR defects mended
-=========================  ===============================================================
+========================  =========  ======================================================
+name                      kind       engine
+========================  =========  ======================================================
+``mujoco``                simulator  the MJCF model in MuJoCo, RK4 (:mod:`.mujoco`)
+``reference:corrected``   reference  the paper's equations, every erratum fixed (SciPy
+                                     DOP853); the judge the others are measured against
+``reference:as-printed``  reference  the equations as printed, OCR defects mended
+========================  =========  ======================================================
 
-Each entry builds an object of the :class:`feeddrive_mj.contract.Engine` protocol. A new
-engine is one module plus one entry in :data:`REGISTRY`. The MuJoCo entry imports MuJoCo only
-when it is first asked for, so reference-only runs never load it, and the reference loads SciPy
-only when it runs.
+Each entry is a :class:`Spec`: what the engine is (its *kind*, its label, its plot style, the
+name of its CSV file, whether it is the judge the others are measured against) and how to make
+it and estimate its cost. Every module outside ``engines/`` asks these questions here
+(:func:`spec`, :func:`references`, :func:`simulators`, :func:`judge`, :func:`comparison_pairs`)
+and never compares engine names. A new engine is one module plus one :func:`register` call (or
+one entry in :data:`REGISTRY`). The MuJoCo entry imports MuJoCo only when it is first asked
+for, so reference-only runs never load it, and the reference loads SciPy only when it runs.
+
+:func:`select` reads the one spelling of a choice of engines, the same in Python
+(``run(..., engines="mujoco,reference")`` or a list of names) and on the command line
+(``--engines mujoco,reference``).
 
 :func:`resolve` fills in what a scenario leaves to the machine's modal analysis (a shaper's
 ``mode = N``), so that every engine runs the same program; the runner calls it before it
@@ -21,15 +29,75 @@ dispatches any job.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import Engine
+from feeddrive_mj.engines import costs
+from feeddrive_mj.engines.costs import Cost
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: The reference's variants (``feeddrive_reference.VARIANTS``; a test keeps the two equal), named
 #: here so that listing the engines loads neither SciPy nor MuJoCo.
 REFERENCE_VARIANTS = ("as-printed", "corrected")
+
+#: What an engine can be. A *reference* integrates the paper's equations with the table's
+#: travel prescribed exactly (its ``s`` is the program); a *simulator* is a rigid-body model
+#: that drives the table along the program, so its tracking error ``|s - s_program|`` is
+#: measured and checked, and its response poses the machine in the video.
+KINDS = ("reference", "simulator")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One engine of the registry.
+
+    Attributes
+    ----------
+    name : str
+        The registry name (``mujoco``, ``reference:corrected``).
+    kind : str
+        One of :data:`KINDS`.
+    label : str
+        Its name in figures, reports and progress lines (``MuJoCo``).
+    style : str
+        Its line style in the figures: a key of ``feeddrive_mj.viz.style.ENGINE_STYLES``
+        (``judge``, ``variant``, ``simulator``); several engines may share one.
+    make : callable
+        Builds the :class:`~feeddrive_mj.contract.Engine` (loads its modules on first use).
+    cost : callable
+        ``cost(scenario) -> Cost``: what one run asks for, before it starts
+        (:mod:`feeddrive_mj.engines.costs`).
+    judge : bool
+        The reference every other engine is measured against (at most one engine).
+    csv : str
+        Its CSV file in a run's folder.
+    pool_order : int
+        Jobs go to the workers by increasing ``pool_order`` (the slowest engine first, so a
+        pool ends on short jobs).
+    """
+
+    name: str
+    kind: str
+    label: str
+    style: str
+    make: Callable[[], Engine]
+    cost: Callable[[Scenario], Cost]
+    judge: bool = False
+    csv: str = ""
+    pool_order: int = 1
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"engine {self.name!r}: kind must be one of {KINDS}, got {self.kind}")
+        if not self.csv:
+            object.__setattr__(self, "csv", self.name.replace(":", "-") + ".csv")
+
+    @property
+    def is_reference(self) -> bool:
+        """Whether the engine integrates the paper's equations (kind ``reference``)."""
+        return self.kind == "reference"
 
 
 def _mujoco() -> Engine:
@@ -47,14 +115,26 @@ def _reference(variant: str) -> Callable[[], Engine]:
     return make
 
 
-#: Engine name -> factory (each loads its engine's modules on first use).
-REGISTRY: dict[str, Callable[[], Engine]] = {
-    "mujoco": _mujoco,
-    **{f"reference:{v}": _reference(v) for v in REFERENCE_VARIANTS},
-}
+#: Engine name -> its :class:`Spec`, in the order the engines are listed.
+REGISTRY: dict[str, Spec] = {
+    "mujoco": Spec(
+        "mujoco", "simulator", "MuJoCo", "simulator", _mujoco, costs.mujoco, csv="mujoco.csv",
+        pool_order=0,
+    ),
+    "reference:corrected": Spec(
+        "reference:corrected", "reference", "reference (corrected)", "judge",
+        _reference("corrected"), costs.reference, judge=True, csv="reference.csv",
+    ),
+    "reference:as-printed": Spec(
+        "reference:as-printed", "reference", "reference (as printed)", "variant",
+        _reference("as-printed"), costs.reference,
+    ),
+}  # fmt: skip
 
-#: The CLI's ``--engine`` choices and what they expand to (with ``--reference-variant``).
-CHOICES = ("reference", "mujoco", "both")
+#: Short names :func:`select` accepts for a registry name.
+ALIASES = {"reference": "reference:corrected"}
+#: The engines a run uses when none are named: the judge, then MuJoCo.
+DEFAULT = ("reference:corrected", "mujoco")
 
 #: The MuJoCo engine's implementations (``feeddrive_mj.engines.mujoco.native``): chosen by the
 #: environment variable MUJOCO_PATH_ENV (``feeddrive run --mujoco-path``); ``auto`` is native
@@ -66,6 +146,36 @@ MUJOCO_PATH_ENV = "FEEDDRIVE_MUJOCO_PATH"
 _CACHE: dict[str, Engine] = {}
 
 
+def register(entry: Spec) -> Spec:
+    """Add an engine to the registry (a name already registered is refused)."""
+    if entry.name in REGISTRY:
+        raise ValueError(f"engine {entry.name!r} is already registered")
+    if entry.judge and any(s.judge for s in REGISTRY.values()):
+        raise ValueError(f"engine {entry.name!r}: the registry has a judge already")
+    REGISTRY[entry.name] = entry
+    return entry
+
+
+def unregister(name: str) -> None:
+    """Remove an engine added by :func:`register` (and its instance)."""
+    REGISTRY.pop(name, None)
+    _CACHE.pop(name, None)
+
+
+def spec(name: str) -> Spec:
+    """The :class:`Spec` of ``name``.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the engine and the registered names.
+    """
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ScenarioError(f"engines: {name!r} is not one of {', '.join(REGISTRY)}") from None
+
+
 def get(name: str) -> Engine:
     """The engine registered under ``name`` (one instance per process).
 
@@ -74,43 +184,84 @@ def get(name: str) -> Engine:
     ScenarioError
         One line naming the engine and the registered names.
     """
-    if name not in REGISTRY:
-        raise ScenarioError(f"engine: {name!r} is not one of {', '.join(REGISTRY)}")
+    entry = spec(name)
     if name not in _CACHE:
-        _CACHE[name] = REGISTRY[name]()
+        _CACHE[name] = entry.make()
     return _CACHE[name]
 
 
-def expand(engine: str = "both", reference_variant: str | Sequence[str] = "corrected") -> list[str]:
-    """Registry names for a CLI-style choice: ``engine`` in :data:`CHOICES` and the variant(s).
+def select(engines: str | Iterable[str] | None = None) -> list[str]:
+    """Registry names for a choice of engines: ``None`` (:data:`DEFAULT`), names separated by
+    commas (``"mujoco,reference"``) or an iterable of names; :data:`ALIASES` are accepted.
 
     Raises
     ------
     ScenarioError
-        An unknown choice or variant (one line naming the option).
+        An unknown name, a name given twice or no engine at all (one line naming ``engines``).
     """
-    if engine not in CHOICES:
-        raise ScenarioError(f"engine: must be one of {', '.join(CHOICES)}, got {engine!r}")
-    variants = (
-        [reference_variant] if isinstance(reference_variant, str) else list(reference_variant)
-    )
-    if engine in ("reference", "both") and not variants:
-        raise ScenarioError(
-            f"reference-variant: give at least one of {', '.join(REFERENCE_VARIANTS)}"
-        )
-    if len(set(map(str, variants))) != len(variants):
-        raise ScenarioError(f"reference-variant: each variant at most once, got {variants!r}")
-    for v in variants:
-        if v not in REFERENCE_VARIANTS:
-            raise ScenarioError(
-                f"reference-variant: must be one of {', '.join(REFERENCE_VARIANTS)}, got {v!r}"
-            )
+    if engines is None:
+        return list(DEFAULT)
+    items = engines.split(",") if isinstance(engines, str) else list(engines)
     names = []
-    if engine in ("reference", "both"):
-        names += [f"reference:{v}" for v in variants]
-    if engine in ("mujoco", "both"):
-        names.append("mujoco")
+    for item in items:
+        if not isinstance(item, str):
+            raise ScenarioError(f"engines: names must be strings, got {item!r}")
+        name = ALIASES.get(item.strip(), item.strip())
+        if name not in REGISTRY:
+            known = ", ".join([*REGISTRY, *ALIASES])
+            raise ScenarioError(f"engines: {item.strip()!r} is not one of {known}")
+        if name in names:
+            raise ScenarioError(f"engines: {name} is named twice")
+        names.append(name)
+    if not names:
+        raise ScenarioError(f"engines: give at least one of {', '.join(REGISTRY)}")
     return names
+
+
+def references(names: Iterable[str]) -> list[str]:
+    """The engines among ``names`` of kind ``reference``, in order."""
+    return [n for n in names if spec(n).is_reference]
+
+
+def simulators(names: Iterable[str]) -> list[str]:
+    """The engines among ``names`` of kind ``simulator``, in order."""
+    return [n for n in names if spec(n).kind == "simulator"]
+
+
+def judge(names: Iterable[str]) -> str | None:
+    """The judge among ``names`` (the corrected reference), or None."""
+    return next((n for n in names if spec(n).judge), None)
+
+
+def primary_reference(names: Iterable[str]) -> str | None:
+    """The reference a figure or video draws: the judge if it ran, else the first reference."""
+    names = list(names)
+    refs = references(names)
+    return judge(names) or (refs[0] if refs else None)
+
+
+def comparison_pairs(names: Iterable[str]) -> list[tuple[str, str]]:
+    """(engine, against) pairs to compare among ``names``: each simulator against each
+    reference, then each other reference against the judge."""
+    names = list(names)
+    refs = references(names)
+    pairs = [(s, r) for s in simulators(names) for r in refs]
+    top = judge(names)
+    pairs += [(r, top) for r in refs if top is not None and r != top]
+    return pairs
+
+
+def pool_sorted(names: Iterable[str]) -> list[str]:
+    """``names`` in the order their jobs go to the workers (:attr:`Spec.pool_order`)."""
+    return sorted(names, key=lambda n: spec(n).pool_order)
+
+
+def csv_names(names: Iterable[str]) -> dict[str, str]:
+    """Engine -> its CSV file in a run's folder: :attr:`Spec.csv`, except that a single
+    reference among ``names`` is ``reference.csv`` whatever its variant."""
+    names = list(names)
+    refs = references(names)
+    return {n: "reference.csv" if refs == [n] else spec(n).csv for n in names}
 
 
 def resolve(scenario: Scenario) -> Scenario:

@@ -18,7 +18,7 @@ from feeddrive_mj.inputs.scenario import Scenario
 
 def _registered(names: tuple[str, ...]) -> tuple[str, ...]:
     """``names``, after checking that each is an engine of the registry."""
-    unknown = [n for n in names if n not in engines.REGISTRY]
+    unknown = [n for n in names if n not in engines.REGISTRY]  # fails at import, by name
     if unknown:
         raise RuntimeError(
             f"paper engines {unknown} are not in feeddrive_mj.engines.REGISTRY "
@@ -35,7 +35,7 @@ def _registered(names: tuple[str, ...]) -> tuple[str, ...]:
 #: order of the engines in the report.
 ENGINES: tuple[str, ...] = _registered(("mujoco", "reference:corrected", "reference:as-printed"))
 #: The reference variants MuJoCo is compared against.
-REFERENCES: tuple[str, ...] = tuple(e for e in ENGINES if e.startswith("reference:"))
+REFERENCES: tuple[str, ...] = tuple(engines.references(ENGINES))
 #: Engines the claims are judged on.
 JUDGED: tuple[str, ...] = _registered(("reference:corrected", "mujoco"))
 #: The engine of the sensitivity study (the engines agree closely, and the reference is the

@@ -26,6 +26,9 @@ from feeddrive_mj.viz.style import (
     FIGURE_ENGINE_LEGEND,
     FIGURE_ENGINES,
     axis_label,
+    drawn_engines,
+    engine_label,
+    engine_style_key,
 )
 
 if TYPE_CHECKING:
@@ -208,14 +211,16 @@ def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
     """Draw one figure; returns the matplotlib figure."""
     n = len(spec.panels)
     fig, axes = plt.subplots(1, n, figsize=(7.6 if n == 1 else 11.5, 4.6), squeeze=False)
+    engines = drawn_engines(sorted({e for r in results.values() for e in r.responses}))
     for ax, (signal, window) in zip(axes[0], spec.panels, strict=True):
         first = None
         for color, prog in zip(FIGURE_COLORS, spec.programs, strict=False):
             result = results[prog.preset]
             T = result.scenario.motion.T
-            for engine, _, props in FIGURE_ENGINES:
+            for engine in engines:
                 if engine not in result.responses:
                     continue
+                props = FIGURE_ENGINES[engine_style_key(engine)]
                 resp = result.responses[engine]
                 first = first or resp
                 t, mask = _window(resp, T, window)
@@ -250,7 +255,7 @@ def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
                 ax.set_title(
                     "during the motion" if window == "motion" else "after the stop", fontsize=10
                 )
-    _legend(axes[0][0], spec)
+    _legend(axes[0][0], spec, engines)
     note = "thick light line: reference (corrected); thin dark line: MuJoCo"
     if any(w == "all" for s, w in spec.panels if s != "v"):
         note += "; dotted: stop at T"
@@ -260,14 +265,17 @@ def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
     return fig
 
 
-def _legend(ax: Axes, spec: FigureSpec) -> None:
+def _legend(ax: Axes, spec: FigureSpec, engines: list[str]) -> None:
     from matplotlib.lines import Line2D
 
     handles = [
         Line2D([], [], color=c, ls=FIGURE_DASHES[p.style], lw=2.0, label=p.label)
         for c, p in zip(FIGURE_COLORS, spec.programs, strict=False)
     ]
-    handles += [Line2D([], [], label=label, **props) for label, props in FIGURE_ENGINE_LEGEND]
+    handles += [
+        Line2D([], [], label=engine_label(e), **FIGURE_ENGINE_LEGEND[engine_style_key(e)])
+        for e in engines
+    ]
     ax.legend(handles=handles, fontsize=8, loc="best", framealpha=0.85, handlelength=4.5)
 
 

@@ -14,10 +14,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT, agreement, peaks, tracking_error
 from feeddrive_mj.analysis.modes import frequency_ranges
 from feeddrive_mj.inputs.presets import PRESETS
-from feeddrive_mj.paper.experiments import ASSUMPTION_R, ASSUMPTIONS, REFERENCES
+from feeddrive_mj.paper.experiments import ASSUMPTION_R, ASSUMPTIONS, JUDGED
 from feeddrive_mj.provenance import atomic_write_text, provenance
 from feeddrive_mj.runs.modes import ModesResult
 from feeddrive_mj.runs.result import RunResult
@@ -57,12 +58,13 @@ def scenario_table(result: RunResult) -> dict[str, Any]:
         },
         "agreement": {},
     }
-    if "mujoco" in result.responses:
-        for ref in REFERENCES:
-            if ref in result.responses:
-                ag = agreement(result.responses["mujoco"], result.responses[ref], sc)
-                entry["agreement"][f"mujoco vs {ref}"] = {s: ag[s] for s in REPORT_SIGNALS}
-        entry["tracking_error"] = tracking_error(result.responses["mujoco"], sc)
+    sims = engine_registry.simulators(result.responses)
+    for sim in sims:
+        for ref in engine_registry.references(result.responses):
+            ag = agreement(result.responses[sim], result.responses[ref], sc)
+            entry["agreement"][f"{sim} vs {ref}"] = {s: ag[s] for s in REPORT_SIGNALS}
+    if sims:
+        entry["tracking_error"] = tracking_error(result.responses[sims[0]], sc)
     return entry
 
 
@@ -116,6 +118,7 @@ def build_report(
 
 def claims_table(report: Mapping[str, Any]) -> str:
     """The claims as a markdown table (the README's block and the report's summary)."""
+    ref, sim = engine_registry.judge(JUDGED), engine_registry.simulators(JUDGED)[0]
     lines = [
         "| # | Claim | Reference (corrected) | MuJoCo | Numbers (reference; MuJoCo) |",
         "|---|---|---|---|---|",
@@ -127,13 +130,10 @@ def claims_table(report: Mapping[str, Any]) -> str:
         def mark(e: str, h: Mapping[str, bool] = h) -> str:
             return "holds" if h[e] else "**does not hold**"
 
-        nums = s["reference:corrected"]
-        if s["mujoco"] != nums:
-            nums += f"; MuJoCo: {s['mujoco']}"
-        lines.append(
-            f"| {c['claim']} | {c['statement']} | {mark('reference:corrected')} | "
-            f"{mark('mujoco')} | {nums} |"
-        )
+        nums = s[ref]
+        if s[sim] != nums:
+            nums += f"; {engine_registry.spec(sim).label}: {s[sim]}"
+        lines.append(f"| {c['claim']} | {c['statement']} | {mark(ref)} | {mark(sim)} | {nums} |")
     return "\n".join(lines) + "\n"
 
 

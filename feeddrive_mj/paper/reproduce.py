@@ -53,7 +53,7 @@ from feeddrive_mj.runs.modes import modes_map
 from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.runs.runner import run_groups
 from feeddrive_mj.viz.modes import plot_frequency_map, save_both
-from feeddrive_mj.viz.style import FIGURE_ENGINES
+from feeddrive_mj.viz.style import drawn_engines
 
 # --------------------------------------------------------------------------------------------
 # Progress and the file-writing tasks
@@ -118,7 +118,7 @@ def figure_inputs(
     A task is pickled on its way to a worker process, so each figure gets this subset (a few
     signals of about a tenth of the runs) rather than every signal of every run.
     """
-    drawn = [engine for engine, _, _ in FIGURE_ENGINES]
+    drawn = drawn_engines(ENGINES)
     signals = {signal for signal, _ in spec.panels}
     out = {}
     for prog in spec.programs:
@@ -142,10 +142,10 @@ def _call(task: Callable[[], Any]) -> Any:
     return task()
 
 
-def run_tasks(tasks: Sequence[Callable[[], Any]], processes: ExecutorLike = None) -> list[Any]:
+def call_tasks(tasks: Sequence[Callable[[], Any]], workers: ExecutorLike = None) -> list[Any]:
     """Call each (picklable) task, spread over processes by the executor seam; results in task
     order (:func:`feeddrive_mj.runs.executor.map_ordered`)."""
-    return map_ordered(_call, tasks, processes)
+    return map_ordered(_call, tasks, workers)
 
 
 # --------------------------------------------------------------------------------------------
@@ -251,13 +251,13 @@ class _Clock:
     def say(self, text: str) -> None:
         print(f"[{time.perf_counter() - self.start:6.1f} s] {text}", file=sys.stderr)
 
-    def timing(self, jobs: int | None) -> dict[str, Any]:
+    def timing(self, workers: int | None) -> dict[str, Any]:
         return {
             "wall_s": time.perf_counter() - self.start,
             "phases_s": self.phases,
             "engine_sum_s": sum(self.engine_runs.values()),
             "engine_runs_s": self.engine_runs,
-            "jobs": jobs,
+            "workers": workers,
         }
 
 
@@ -265,7 +265,7 @@ def _runs_files_figures(
     scenarios: Sequence[Scenario],
     var: Sequence[tuple[str, float, Scenario]],
     out: Path,
-    jobs: int | None,
+    workers: int | None,
     clock: _Clock,
 ) -> tuple[
     dict[str, RunResult], list[tuple[str, float, RunResult]], list[dict[str, Any]], dict[str, Any]
@@ -275,7 +275,7 @@ def _runs_files_figures(
     Returns the paper runs by preset, the sensitivity runs ``(key, value, result)``, the
     figures' records (in :data:`paper_figures.FIGURES` order) and the frequency map's entry.
     """
-    with shared_pool(jobs, len(scenarios) * len(ENGINES) + len(var)) as pool:
+    with shared_pool(workers, len(scenarios) * len(ENGINES) + len(var)) as pool:
         # One batch, MuJoCo (the longest runs) first, the short sensitivity runs last.
         paper_runs, var_results = run_groups(
             [(scenarios, ENGINES), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
@@ -294,7 +294,7 @@ def _runs_files_figures(
             *(_DrawFigure(figure_inputs(results, spec), spec, out / "figures") for spec in specs),
             *(_WriteRun(result, out / "runs" / name) for name, result in results.items()),
         ]
-        fmap, *done = run_tasks(tasks, pool)
+        fmap, *done = call_tasks(tasks, pool)
         drawn = {d["name"]: d for d in done if isinstance(d, dict)}
         clock.phase("run files and figures")
     return results, sens_runs, [drawn[spec.name] for spec in paper_figures.FIGURES], fmap
@@ -303,7 +303,7 @@ def _runs_files_figures(
 def reproduce(
     out: str | Path = "out/reproduce",
     video: bool = False,
-    jobs: int | None = None,
+    workers: int | None = None,
     sensitivity: bool = True,
     publish: bool = False,
 ) -> Path:
@@ -315,7 +315,7 @@ def reproduce(
         Output folder (created).
     video : bool
         Also render a video per preset to ``out/videos/<preset>.mp4``.
-    jobs : int or None
+    workers : int or None
         Worker processes (default: the CPU count).
     sensitivity : bool
         Also run the M / mu sensitivity study (corrected reference only).
@@ -339,7 +339,7 @@ def reproduce(
     for name in dict.fromkeys((*ENGINES, SENSITIVITY_ENGINE)):
         engine_registry.get(name)
     clock.phase("start")
-    results, sens_runs, figures, fmap = _runs_files_figures(scenarios, var, out, jobs, clock)
+    results, sens_runs, figures, fmap = _runs_files_figures(scenarios, var, out, workers, clock)
 
     modes = linear_modes(scenarios[0], engines=ENGINES)  # the presets share the machine
     claim_list = claims_mod.judge_engines(results, modes)
@@ -361,7 +361,7 @@ def reproduce(
             clock.say(f"video {name}")
         clock.phase("videos")
 
-    timing = clock.timing(jobs)
+    timing = clock.timing(workers)
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")
     phases = ", ".join(f"{name} {dt:.1f} s" for name, dt in clock.phases.items())
     clock.say(f"done: {report_json.name}, {report_md.name} in {out} (phases: {phases})")

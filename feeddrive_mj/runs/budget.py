@@ -1,34 +1,29 @@
 """The cost of a run, estimated before it starts, and the budget it must fit (docs/reliability.md).
 
-:func:`estimate` counts what a scenario asks of each engine from the scenario alone: the MuJoCo
-RK4 steps (exact: output samples times substeps plus the split steps), the reference's
-right-hand-side evaluations (:data:`REFERENCE_FEV_PER_RADIAN` per radian of the fastest motion,
-measured on the paper's presets) and the memory of the output (:data:`BYTES_PER_SAMPLE` and
-:data:`BYTES_PER_SAMPLE_ENGINE`, measured as the peak resident size of a run and its files).
-:func:`check` refuses a run whose estimate exceeds :data:`BUDGET` times ``factor`` with one
-line that names the key driving the estimate and the factor that would admit it.
+:func:`estimate` adds up what a scenario asks of each engine, each by its registry entry's cost
+hook (:mod:`feeddrive_mj.engines.costs`: the MuJoCo RK4 steps, exact; the reference's
+right-hand-side evaluations per radian of the fastest motion, measured on the paper's presets),
+and the memory of the output (:data:`BYTES_PER_SAMPLE` and :data:`BYTES_PER_SAMPLE_ENGINE`,
+measured as the peak resident size of a run and its files). :func:`check` refuses a run whose
+estimate exceeds :data:`BUDGET` times ``factor`` with one line that names the key driving the
+estimate and the factor that would admit it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.engines.costs import Cost
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.inputs.timescales import piece_scales
 from feeddrive_mj.runs import interrupts
 
 #: The default budget of one scenario's run: MuJoCo RK4 steps, reference right-hand-side
 #: evaluations (each about ten minutes of one engine on one core) and memory [bytes].
 BUDGET = {"rk4_steps": 1e7, "reference_fev": 1e7, "memory": 2.0 * 2**30}
-#: The reference's right-hand-side evaluations per radian of the fastest motion at the
-#: calibration tolerance (the paper's presets: 8.5 to 9.0 at rtol 1e-10).
-REFERENCE_FEV_PER_RADIAN = 10.0
-REFERENCE_FEV_RTOL = 1e-10
-#: DOP853's steps grow as rtol^(-1/8) (its order).
-REFERENCE_ORDER = 8
 #: Peak memory per output sample [bytes]: shared by the run (summary, CSV text, figure) and per
 #: engine (signals and the engine's own record). Measured: 1.2 kB per sample for one engine,
 #: 1.6 kB for two (400 001 samples).
@@ -47,57 +42,33 @@ class Estimate:
     samples : int
         Output samples per engine.
     rk4_steps : float
-        MuJoCo RK4 steps (0 when MuJoCo does not run).
+        MuJoCo RK4 steps, all engines counted in them together (0 when none runs).
     reference_fev : float
-        Reference right-hand-side evaluations, all variants together (0 without the reference).
+        Reference right-hand-side evaluations, all engines together (0 without the reference).
     memory : float
         Peak memory of the output [bytes].
+    costs : dict of Cost
+        Each engine's own cost (its registry hook).
     """
 
     samples: int
     rk4_steps: float
     reference_fev: float
     memory: float
+    costs: dict[str, Cost] = field(default_factory=dict)
 
 
 def estimate(scenario: Scenario, engines: Sequence[str]) -> Estimate:
     """The cost of running ``scenario`` on the registry names ``engines``."""
     sc = scenario
     n = sc.n_output()
-    rk4 = 0.0
-    if "mujoco" in engines:
-        rk4 = float(n - 1) * sc.substeps() + split_steps(sc)
-    n_ref = sum(1 for e in engines if e.startswith("reference"))
-    fev = n_ref * reference_fev(sc) if n_ref else 0.0
+    with interrupts.deferred():  # a hook may load SciPy (see .interrupts)
+        costs = {e: engine_registry.spec(e).cost(sc) for e in engines}
+    total = {unit: 0.0 for unit in BUDGET}
+    for c in costs.values():
+        total[c.unit] += c.amount
     memory = n * (BYTES_PER_SAMPLE + BYTES_PER_SAMPLE_ENGINE * len(engines))
-    return Estimate(n, rk4, fev, float(memory))
-
-
-def split_steps(scenario: Scenario) -> int:
-    """The extra MuJoCo steps: one per breakpoint inside the window that falls inside a step
-    (a breakpoint within 1e-9 steps of a step boundary starts that step instead)."""
-    sc = scenario
-    h = sc.timestep()
-    n = 0
-    for tb in sc.program().breakpoints:
-        k = tb / h
-        if tb <= sc.simulation.t_end and abs(k - round(k)) > 1e-9:
-            n += 1
-    return n
-
-
-def reference_fev(scenario: Scenario) -> float:
-    """Estimated right-hand-side evaluations of one reference run."""
-    with interrupts.deferred():  # SciPy loads here (see .interrupts)
-        from feeddrive_reference import DEFAULT_RTOL
-
-    sc = scenario
-    rtol = sc.simulation.rtol if sc.simulation.rtol is not None else DEFAULT_RTOL
-    radians = sc.simulation.t_end * sc.machine.natural_frequency_bound()
-    # the program's own oscillations, piece by piece
-    radians += sum(2.0 * math.pi * d / tau for d, tau, _, _ in piece_scales(sc.program()))
-    tolerance = (REFERENCE_FEV_RTOL / rtol) ** (1.0 / REFERENCE_ORDER)
-    return REFERENCE_FEV_PER_RADIAN * radians * max(1.0, tolerance)
+    return Estimate(n, total["rk4_steps"], total["reference_fev"], float(memory), costs)
 
 
 def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Estimate:

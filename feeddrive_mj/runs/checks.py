@@ -5,9 +5,10 @@ After every run (docs/reliability.md, "After a run"):
 - every signal of every engine is finite;
 - no deflection (h1, h3, h5, and L times theta_M, theta_B) exceeds ``DEFLECTION_BOUND * L``:
   beyond it the run has left what the model describes (it diverged);
-- MuJoCo followed its program: ``max |s - s_program| <= TRACKING_BOUND * D``, D the travel;
-- MuJoCo and the corrected reference agree: the NRMSE of the five deflections taken together
-  (:func:`deflection_nrmse`) is at most ``AGREEMENT_BOUND``.
+- each simulator (MuJoCo) followed its program: ``max |s - s_program| <= TRACKING_BOUND * D``,
+  D the travel;
+- each simulator and the judging reference (the corrected one) agree: the NRMSE of the five
+  deflections taken together (:func:`deflection_nrmse`) is at most ``AGREEMENT_BOUND``.
 
 A failure raises :class:`RunCheckError` naming the key responsible: ``simulation.timestep``
 when the user set the step, else the motion key that sets the program's time scale.
@@ -20,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.metrics import tracking_error
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.scenario import Scenario
@@ -88,19 +90,22 @@ def check_result(result: RunResult) -> None:
                 f"{key}: {name} diverged: {list(DEFLECTIONS)[k]} reached {worst / L:.3g} L at "
                 f"t = {float(resp.time[i]):.6g}, beyond {DEFLECTION_BOUND:g} L"
             )
-    if "mujoco" in result.responses:
+    top = engine_registry.judge(result.responses)
+    for sim in engine_registry.simulators(result.responses):
+        label = engine_registry.spec(sim).label
         travel = abs(sc.motion.s_end - sc.motion.s_start)
-        err = tracking_error(result.responses["mujoco"], sc)["max_abs"] / travel
+        err = tracking_error(result.responses[sim], sc)["max_abs"] / travel
         if not err <= TRACKING_BOUND:
             raise RunCheckError(
-                f"{key}: the MuJoCo table left its program: tracking error {err:.3g} of the "
+                f"{key}: the {label} table left its program: tracking error {err:.3g} of the "
                 f"travel > {TRACKING_BOUND:g} (time step {sc.timestep():.3g}, the program's "
                 f"shortest time scale {sc.program_scales().tau:.3g})"
             )
-        ref = result.responses.get("reference:corrected")
-        nrmse = None if ref is None else deflection_nrmse(result.responses["mujoco"], ref, L)
+        ref = None if top is None else result.responses[top]
+        nrmse = None if ref is None else deflection_nrmse(result.responses[sim], ref, L)
         if nrmse is not None and not nrmse <= AGREEMENT_BOUND:
             raise RunCheckError(
-                f"{key}: MuJoCo and the corrected reference disagree: deflection NRMSE "
-                f"{nrmse:.3g} > {AGREEMENT_BOUND:g} (time step {sc.timestep():.3g})"
+                f"{key}: {label} and the {engine_registry.spec(top).label} disagree: "
+                f"deflection NRMSE {nrmse:.3g} > {AGREEMENT_BOUND:g} (time step "
+                f"{sc.timestep():.3g})"
             )

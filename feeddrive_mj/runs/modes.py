@@ -128,13 +128,12 @@ class ModesResult:
         return {e: [am.static_compliance(sy[i]) for i in idx] for e, sy in self.systems.items()}
 
     def agreement(self) -> dict[str, dict[str, float | int]]:
-        """MuJoCo against each other engine: the largest relative differences of the map."""
-        if "mujoco" not in self.modes:
-            return {}
+        """Each comparison pair of the registry (:func:`feeddrive_mj.engines.comparison_pairs`:
+        a simulator against each reference, the other references against the corrected one):
+        the largest relative differences of the map."""
         return {
-            f"mujoco vs {e}": am.relative_differences(self.modes["mujoco"], ms)
-            for e, ms in self.modes.items()
-            if e != "mujoco"
+            f"{a} vs {b}": am.relative_differences(self.modes[a], self.modes[b])
+            for a, b in engine_registry.comparison_pairs(self.modes)
         }
 
     # ------------------------------------------------------------------ files
@@ -235,10 +234,10 @@ class ModesResult:
 
 
 def _systems(
-    scenario: Scenario, engines: Sequence[str], positions: Sequence[float]
+    scenario: Scenario, engines: str | Sequence[str] | None, positions: Sequence[float]
 ) -> tuple[dict[str, list[LinearSystem]], dict[str, float]]:
     systems, timings = {}, {}
-    for name in engines:
+    for name in engine_registry.select(engines):
         t0 = time.perf_counter()
         systems[name] = engine_registry.get(name).linear_systems(scenario, positions)
         timings[name] = time.perf_counter() - t0
@@ -248,7 +247,7 @@ def _systems(
 def modes_map(
     scenario: Scenario,
     positions: Sequence[float] | None = None,
-    engines: Sequence[str] = ("reference:corrected", "mujoco"),
+    engines: str | Sequence[str] | None = None,
 ) -> ModesResult:
     """Each engine's modes at each held position, the shapes at s_start/s_end, the receptance.
 
@@ -258,8 +257,9 @@ def modes_map(
         The machine and cutting force (its motion gives s_start and s_end for the shapes).
     positions : sequence of float, optional
         Held positions [length]; default :func:`map_positions` (41 over 0 .. L - l).
-    engines : sequence of str
-        Registry names (:mod:`feeddrive_mj.engines`).
+    engines : sequence of str, or names separated by commas
+        Registry names (:func:`feeddrive_mj.engines.select`; default the corrected reference
+        and MuJoCo).
     """
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
     ends = (scenario.motion.s_start, scenario.motion.s_end)
@@ -283,7 +283,7 @@ def modes_map(
 
 
 def modes_at(
-    scenario: Scenario, s: float, engines: Sequence[str] = ("reference:corrected", "mujoco")
+    scenario: Scenario, s: float, engines: str | Sequence[str] | None = None
 ) -> dict[str, list[am.Mode]]:
     """Each engine's modes with the table held at ``s`` [length] (for the mode video).
 
@@ -295,11 +295,6 @@ def modes_at(
     (s,) = map_positions(scenario, at=[s])
     systems, _ = _systems(scenario, engines, [s])
     return {name: am.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}
-
-
-def engine_names(engine: str, reference_variant: str) -> list[str]:
-    """Registry names for ``--engine`` and ``--reference-variant`` (reference first)."""
-    return engine_registry.expand(engine, reference_variant)
 
 
 def summary_lines(result: ModesResult) -> list[str]:

@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from feeddrive_mj.analysis.summary import summarize
-from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.analysis.summary import Agreement, agreement_of, summarize
+from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.inputs.scenario import Scenario, scenario_from_dict
 from feeddrive_mj.provenance import atomic_write_text
-from feeddrive_mj.results import Response, csv_name
+from feeddrive_mj.results import Response
 from feeddrive_mj.runs.output import staged_folder
-from feeddrive_mj.viz.plots import plot_responses, save_response_figure
 from feeddrive_mj.viz.style import PLOT_SIGNALS
 
 if TYPE_CHECKING:
@@ -42,6 +43,35 @@ class RunResult:
     responses: dict[str, Response]
     timings: dict[str, float] = field(default_factory=dict)
 
+    @classmethod
+    def read(cls, folder: str | Path) -> RunResult:
+        """The run that :meth:`write` wrote into ``folder``, read back: the scenario (from
+        summary.json's parameters), each engine's CSV (bit for bit the run's signals), its
+        equilibria and solver info (from summary.json). Timings are not written, so none.
+
+        Raises
+        ------
+        ScenarioError
+            ``folder`` is not a finished run's folder (one line naming the missing file).
+        """
+        folder = Path(folder)
+        path = folder / "summary.json"
+        if not path.is_file():
+            raise ScenarioError(f"{folder}: not a run's folder (no summary.json)")
+        summary = json.loads(path.read_text(encoding="utf-8"))
+        sc = scenario_from_dict(summary["parameters"])
+        engines = summary["engines"]
+        responses = {}
+        for name, file in engine_registry.csv_names(engines).items():
+            if not (folder / file).is_file():
+                raise ScenarioError(f"{folder}: {file} of engine {name} is missing")
+            r = Response.from_csv(folder / file, name, sc.units)
+            r.equilibrium_start = dict(engines[name]["equilibrium_start"])
+            r.equilibrium_end = dict(engines[name]["equilibrium_end"])
+            r.info = dict(engines[name]["info"])
+            responses[name] = r
+        return cls(sc, responses)
+
     @property
     def mujoco(self) -> Response:
         """The MuJoCo response."""
@@ -49,15 +79,25 @@ class RunResult:
 
     @property
     def reference(self) -> Response:
-        """The reference response (the ``corrected`` variant if it was run)."""
-        for key in ("reference:corrected", "reference:as-printed"):
-            if key in self.responses:
-                return self.responses[key]
-        raise KeyError("no reference response in this result")
+        """The reference response (the corrected reference if it was run)."""
+        name = engine_registry.primary_reference(self.responses)
+        if name is None:
+            raise KeyError("no reference response in this result")
+        return self.responses[name]
+
+    def _compared(self) -> tuple[list[tuple[str, str]], str | None]:
+        """The registry's comparison pairs among the engines run, and the tracked simulator."""
+        sims = engine_registry.simulators(self.responses)
+        return engine_registry.comparison_pairs(self.responses), (sims[0] if sims else None)
 
     def summary(self) -> dict[str, Any]:
         """summary.json content: peaks per engine and signal, agreement, parameters, versions."""
-        return summarize(self.scenario, self.responses)
+        return summarize(self.scenario, self.responses, *self._compared())
+
+    def agreement(self) -> Agreement:
+        """The engines' agreement: each simulator against each reference and each other
+        reference against the corrected one (NRMSE, peak errors), and the tracking error."""
+        return agreement_of(self.scenario, self.responses, *self._compared())
 
     def write(
         self, out_dir: str | Path, plot: bool = True, replace: bool = False
@@ -74,11 +114,7 @@ class RunResult:
         dict
             File name -> its path in ``out_dir``.
         """
-        n_ref = sum(1 for name in self.responses if name.startswith("reference"))
-        names = {
-            name: "reference.csv" if n_ref == 1 and name.startswith("reference") else csv_name(name)
-            for name in self.responses
-        }
+        names = engine_registry.csv_names(self.responses)
         with staged_folder(out_dir, replace) as (tmp, target):
             for name, resp in self.responses.items():
                 resp.to_csv(tmp / names[name])
@@ -86,10 +122,14 @@ class RunResult:
             summary = json.dumps(self.summary(), indent=2, sort_keys=False) + "\n"
             atomic_write_text(tmp / "summary.json", summary)
             if plot:
+                from feeddrive_mj.viz.plots import save_response_figure
+
                 save_response_figure(self.responses, self.scenario, tmp / "response.png")
             written = sorted(p.name for p in tmp.iterdir())
         return {name: target / name for name in written}
 
     def plot(self, names: tuple[str, ...] = PLOT_SIGNALS) -> Figure:
         """Overlay the engines; returns the matplotlib figure."""
+        from feeddrive_mj.viz.plots import plot_responses
+
         return plot_responses(self.responses, names=names, scenario=self.scenario)

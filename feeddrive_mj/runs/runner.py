@@ -37,8 +37,7 @@ def resolve_scenario(scenario: Scenario | str | Path) -> Scenario:
 
 def run(
     scenario: Scenario | str | Path,
-    engine: str = "both",
-    reference_variant: str | Sequence[str] = "corrected",
+    engines: str | Sequence[str] | None = None,
     *,
     budget: float = 1.0,
     check: bool = True,
@@ -49,8 +48,9 @@ def run(
     Parameters
     ----------
     scenario : Scenario, preset name or path to a TOML scenario file
-    engine : {"both", "reference", "mujoco"}
-    reference_variant : "corrected", "as-printed", or a sequence of both
+    engines : registry names, as a list or separated by commas (``"mujoco,reference"``);
+        default :data:`feeddrive_mj.engines.DEFAULT` (the corrected reference and MuJoCo).
+        Read by :func:`feeddrive_mj.engines.select`.
     budget : factor on :data:`feeddrive_mj.runs.budget.BUDGET` (docs/reliability.md)
     check : apply the checks of :mod:`feeddrive_mj.runs.checks` to the result
     progress : print progress lines to stderr for long runs
@@ -68,14 +68,13 @@ def run(
         A finished run that breaks a bound of :mod:`feeddrive_mj.runs.checks`.
     """
     sc = resolve_scenario(scenario)
-    names = engine_registry.expand(engine, reference_variant)
-    return run_many([sc], names, processes=1, budget=budget, check=check, progress=progress)[0]
+    return run_many([sc], engines, workers=1, budget=budget, check=check, progress=progress)[0]
 
 
 def run_many(
     scenarios: Iterable[Scenario],
-    engines: Sequence[str],
-    processes: ExecutorLike = None,
+    engines: str | Sequence[str] | None = None,
+    workers: ExecutorLike = None,
     on_done: Callable[[Scenario, str, float], None] | None = None,
     *,
     budget: float = 1.0,
@@ -88,7 +87,8 @@ def run_many(
     ----------
     scenarios : iterable of Scenario
     engines : registry names, e.g. ``["mujoco", "reference:corrected", "reference:as-printed"]``
-    processes : number of worker processes (default: the CPU count, at most the number of jobs;
+        or ``"mujoco,reference"`` (as for :func:`run`)
+    workers : number of worker processes (default: the CPU count, at most the number of jobs;
         1 runs everything in this process), or a ``concurrent.futures.Executor``.
     on_done : called as ``on_done(scenario, engine, wall_time_s)`` when each job finishes.
     budget, check, progress : as for :func:`run`; every scenario is checked against the budget
@@ -98,13 +98,13 @@ def run_many(
     ``mode = N`` becomes that mode's frequency), and the results hold the resolved scenarios.
     """
     return run_groups(
-        [(scenarios, engines)], processes, on_done, budget=budget, check=check, progress=progress
+        [(scenarios, engines)], workers, on_done, budget=budget, check=check, progress=progress
     )[0]
 
 
 def run_groups(
-    groups: Sequence[tuple[Iterable[Scenario], Sequence[str]]],
-    processes: ExecutorLike = None,
+    groups: Sequence[tuple[Iterable[Scenario], str | Sequence[str] | None]],
+    workers: ExecutorLike = None,
     on_done: Callable[[Scenario, str, float], None] | None = None,
     *,
     budget: float = 1.0,
@@ -120,9 +120,10 @@ def run_groups(
     finishes a long one.
     """
     # every engine and the analysis see the same program: modes resolved once, here
-    grouped = [([engine_registry.resolve(sc) for sc in scs], list(engs)) for scs, engs in groups]
-    if any(not engs for _, engs in grouped):
-        raise ScenarioError("engine: give at least one engine to run")
+    grouped = [
+        ([engine_registry.resolve(sc) for sc in scs], engine_registry.select(engs))
+        for scs, engs in groups
+    ]
     for name in dict.fromkeys(e for _, engs in grouped for e in engs):
         # each engine made here once: its one-time notes (the MuJoCo path's fallback) print
         # once, and forked workers inherit it
@@ -130,14 +131,13 @@ def run_groups(
     jobs = []
     for scs, engs in grouped:
         estimates = [budget_mod.check(sc, engs, budget) for sc in scs]
-        n_ref = sum(1 for e in engs if e.startswith("reference"))
         jobs += [
-            Job(sc, e, _progress_text(est, e, n_ref) if progress else None)
+            Job(sc, e, _progress_text(est, e) if progress else None)
             for e in engs
             for sc, est in zip(scs, estimates, strict=True)
         ]
     outs: list = [None] * len(jobs)
-    for i, out in map_unordered(call, jobs, processes):
+    for i, out in map_unordered(call, jobs, workers):
         interrupts.raise_if_pending()
         outs[i] = out
         if on_done:
@@ -156,13 +156,13 @@ def run_groups(
         results.append(group)
         start += len(scs) * len(engs)
     return results
-    return results
 
 
-def _progress_text(est: budget_mod.Estimate, engine: str, n_ref: int) -> str | None:
+def _progress_text(est: budget_mod.Estimate, engine: str) -> str | None:
     """The estimate a long job's progress lines quote, or None for a short job."""
-    if engine == "mujoco":
-        n, what = est.rk4_steps, "RK4 steps"
-    else:
-        n, what = est.reference_fev / max(1, n_ref), "right-hand-side evaluations"
-    return f"about {n:.2g} {what}" if n > budget_mod.PROGRESS_THRESHOLD else None
+    cost = est.costs[engine]
+    return (
+        f"about {cost.amount:.2g} {cost.what}"
+        if cost.amount > budget_mod.PROGRESS_THRESHOLD
+        else None
+    )

@@ -23,6 +23,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.powerlaw import fit_power_law
 from feeddrive_mj.analysis.rows import metric_columns, rows
 from feeddrive_mj.inputs.scenario import Scenario
@@ -77,7 +78,7 @@ def run_point(task: PointTask) -> PointOutcome:
             timings[engine] = time.perf_counter() - t0
             status[engine] = {"status": STATUS_ERROR, "message": one_line(exc)}
     try:
-        metrics = rows(sc, responses)
+        metrics = rows(sc, responses, engine_registry.comparison_pairs(responses))
     except Exception as exc:  # a metric that cannot be taken fails the engines it needs
         metrics = {}
         for e in responses:
@@ -131,7 +132,7 @@ class SweepReport:
 def run_sweep(
     sweep: Sweep,
     out_dir: str | Path,
-    engines: Sequence[str],
+    engines: str | Sequence[str] | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     keep_histories: bool = False,
@@ -146,7 +147,8 @@ def run_sweep(
         From :func:`feeddrive_mj.inputs.sweep.load_sweep` (every point validated).
     out_dir : path
         The output folder (created; reused on a rerun).
-    engines : registry names, e.g. ``["reference:corrected"]``
+    engines : registry names, e.g. ``["reference:corrected"]`` or ``"mujoco,reference"``
+        (:func:`feeddrive_mj.engines.select`; default both the corrected reference and MuJoCo)
     workers, scheduler
         Where the runs go (:func:`feeddrive_mj.runs.executor.open_executor`).
     keep_histories : bool
@@ -156,7 +158,7 @@ def run_sweep(
     figures : bool
         Draw the sweep's figures at the end (:mod:`feeddrive_mj.viz.sweep`).
     """
-    engines = tuple(engines)
+    engines = tuple(engine_registry.select(engines))
     store = SweepStore(out_dir, engines)
     report = SweepReport(Path(out_dir), len(sweep.points), len(engines))
     ids = [p.run_id for p in sweep.points]
@@ -230,7 +232,8 @@ def fits(table: Any, axis: str, engines: Sequence[str]) -> dict[str, dict[str, A
         ]
         x = [data[axis][i] for i in keep]
         out[engine] = {
-            c: fit_power_law(x, [data[c][i] for i in keep]) for c in metric_columns(engines)
+            c: fit_power_law(x, [data[c][i] for i in keep])
+            for c in metric_columns(engine_registry.comparison_pairs(engines))
         }
     return out
 

@@ -28,6 +28,7 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.rows import metric_columns
 from feeddrive_mj.inputs.sweep import Sweep
 from feeddrive_mj.provenance import atomic_write_bytes
@@ -42,7 +43,7 @@ _TAIL = (("wall_time_s", pa.float64()),)
 
 def part_schema(engines: Sequence[str]) -> pa.Schema:
     """The schema of a part file for a run on ``engines``."""
-    metrics = [(c, pa.float64()) for c in metric_columns(engines)]
+    metrics = [(c, pa.float64()) for c in metric_columns(engine_registry.comparison_pairs(engines))]
     return pa.schema([*_HEAD, *_STATUS, *metrics, *_TAIL])
 
 
@@ -52,7 +53,7 @@ def results_schema(sweep: Sweep, engines: Sequence[str]) -> pa.Schema:
     swept = [
         (k, pa.string() if isinstance(first.get(k), str) else pa.float64()) for k in sweep.axes
     ]
-    metrics = [(c, pa.float64()) for c in metric_columns(engines)]
+    metrics = [(c, pa.float64()) for c in metric_columns(engine_registry.comparison_pairs(engines))]
     return pa.schema([("point", pa.int64()), *_HEAD, *swept, *_STATUS, *metrics, *_TAIL])
 
 

@@ -31,9 +31,9 @@ from feeddrive_mj.viz.style import (
     DESIGN_SHAPER_COLORS,
     DESIGN_SIGNAL_MARKERS,
     DESIGN_TEXTBOOK_LINE,
+    engine_label,
+    engine_look,
 )
-
-ENGINE_LABEL = {"reference:corrected": "reference (corrected)", "mujoco": "MuJoCo"}
 
 
 def _meta(doc: Mapping[str, Any]) -> dict[str, str]:
@@ -63,12 +63,13 @@ def ranking_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     colors = [DESIGN_SHAPER_COLORS[by_name[n]["shaper"]] for n in names]
     ax.barh(y, scores, color=colors, height=0.7, alpha=0.75)
     for engine in doc["engines"]:
+        label, marker = engine_look(engine, DESIGN_ENGINE_MARKERS, dict(marker="o"))
         ax.plot(
             [by_name[n]["engines"][engine]["score"] for n in names],
             y,
             ls="none",
-            label=ENGINE_LABEL[engine],
-            **DESIGN_ENGINE_MARKERS[engine],
+            label=label,
+            **marker,
         )
     floor = floor_score(doc, e)
     if floor > 0.0:
@@ -157,7 +158,7 @@ def robustness_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     for ax in axes[:, 0]:
         ax.set_ylabel("score", fontsize=7)
     fig.suptitle(
-        f"{doc['scenario']}: score against the frequency error ({ENGINE_LABEL[e]}; "
+        f"{doc['scenario']}: score against the frequency error ({engine_label(e)}; "
         "the given program scores 1; dashed: friction's floor)",
         fontsize=9,
     )
@@ -193,7 +194,7 @@ def end_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     ax.legend(fontsize=7)
     ax.grid(True, axis="x", which="both", lw=0.3, alpha=0.5)
     ax.set_title(
-        f"{doc['scenario']}: moves ending elsewhere on the travel ({ENGINE_LABEL[e]})", fontsize=10
+        f"{doc['scenario']}: moves ending elsewhere on the travel ({engine_label(e)})", fontsize=10
     )
     fig.tight_layout()
     return save_figure(fig, path, _meta(doc))
@@ -239,7 +240,7 @@ def textbook_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     axes[0, 0].set_ylabel("residual vibration, shaped / unshaped")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(
-        f"{doc['scenario']}: mode {tb['mode']} ({w0:.4g} rad/time), {ENGINE_LABEL[tb['engine']]}",
+        f"{doc['scenario']}: mode {tb['mode']} ({w0:.4g} rad/time), {engine_label(tb['engine'])}",
         fontsize=9,
     )
     fig.tight_layout()

@@ -12,11 +12,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.results import Response
-
-#: Reference variants that can play the ghost / the reference curve, in order of preference.
-REFERENCE_ENGINES = ("reference:corrected", "reference:as-printed")
 
 
 @runtime_checkable
@@ -78,23 +76,23 @@ def as_finished(
 
 
 def mujoco_response(run: FinishedRun) -> Response:
-    """The MuJoCo response of the run.
+    """The response that poses the machine: the run's first simulator (MuJoCo).
 
     Raises
     ------
     ValueError
-        The run has no "mujoco" response (one line naming the engines it has).
+        The run has no simulator's response (one line naming the engines it has).
     """
-    try:
-        return run.responses["mujoco"]
-    except KeyError:
+    known = [e for e in run.responses if e in engine_registry.REGISTRY]
+    sims = engine_registry.simulators(known)
+    if not sims:
         have = ", ".join(run.responses) or "none"
-        raise ValueError(f"responses: a 'mujoco' response is needed, got {have}") from None
+        raise ValueError(f"responses: a 'mujoco' response is needed, got {have}")
+    return run.responses[sims[0]]
 
 
 def reference_response(run: FinishedRun) -> Response | None:
-    """The reference response (the ``corrected`` variant if both were run), or None."""
-    for key in REFERENCE_ENGINES:
-        if key in run.responses:
-            return run.responses[key]
-    return None
+    """The reference response (the corrected one if it was run), or None."""
+    known = [e for e in run.responses if e in engine_registry.REGISTRY]
+    name = engine_registry.primary_reference(known)
+    return None if name is None else run.responses[name]

@@ -32,7 +32,12 @@ from feeddrive_mj.viz.style import (
     FRF_POSITION_RANGE,
     MODE_DRAWN_AMPLITUDE,
     MODE_LINE_COLOR,
+    MODE_MAP_MARKERS,
     MODE_UNDEFORMED_STYLE,
+    drawing_order,
+    engine_label,
+    engine_look,
+    engine_style_key,
 )
 
 if TYPE_CHECKING:
@@ -61,21 +66,24 @@ class ModesData(Protocol):
 
 
 def _engine_lines(engines: Sequence[str]) -> list[tuple[str, str, dict[str, Any]]]:
-    """(engine, label, line properties) in drawing order: the FIGURE_ENGINES first."""
-    known = [(e, lab, dict(p)) for e, lab, p in FIGURE_ENGINES if e in engines]
-    names = {e for e, _, _ in known}
-    return known + [(e, e, dict(_OTHER_ENGINE)) for e in engines if e not in names]
+    """(engine, label, line properties) in drawing order: the FIGURE_ENGINES styles first."""
+    return [
+        (e, *engine_look(e, FIGURE_ENGINES, _OTHER_ENGINE))
+        for e in drawing_order(engines, FIGURE_ENGINES)
+    ]
 
 
 def _engine_handles(engines: Sequence[str]) -> list[Any]:
     """Legend entries of the engines drawn (program-neutral greys)."""
     from matplotlib.lines import Line2D
 
-    lines = _engine_lines(engines)
-    labels = {lab for _, lab, _ in lines}
-    handles = [Line2D([], [], label=lab, **p) for lab, p in FIGURE_ENGINE_LEGEND if lab in labels]
-    known = {e for e, _, _ in FIGURE_ENGINES}
-    handles += [Line2D([], [], color="0.3", label=e, **p) for e, _, p in lines if e not in known]
+    handles = []
+    for e, label, props in _engine_lines(engines):
+        key = engine_style_key(e)
+        if key in FIGURE_ENGINE_LEGEND:
+            handles.append(Line2D([], [], label=label, **FIGURE_ENGINE_LEGEND[key]))
+        else:
+            handles.append(Line2D([], [], color="0.3", label=engine_label(e), **props))
     return handles
 
 
@@ -97,7 +105,7 @@ def plot_frequency_map(data: ModesData) -> Figure:
             f = du.frequency_of(am.frequencies(data.modes[e]))
             if f.shape[1] <= k:
                 continue
-            marker = dict(marker=".", ms=3.0) if e == "mujoco" else {}
+            marker = MODE_MAP_MARKERS.get(engine_style_key(e) or "", {})
             ax.plot(s, f[:, k], color=MODE_LINE_COLOR, **props, **marker)
         r = ranges[k]
         ax.text(

@@ -19,7 +19,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import AtomicPath, provenance
 from feeddrive_mj.results import Response
-from feeddrive_mj.viz.style import ENGINE_STYLE, PLOT_SIGNALS, axis_label
+from feeddrive_mj.viz.style import (
+    ENGINE_STYLE,
+    PLOT_SIGNALS,
+    axis_label,
+    drawing_order,
+    engine_look,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -31,9 +37,7 @@ def plot_responses(
     scenario: Scenario | None = None,
 ) -> Figure:
     """Overlay the responses of several engines, one axis per signal; returns the figure."""
-    order = [e for e in ENGINE_STYLE if e in responses] + [
-        e for e in responses if e not in ENGINE_STYLE
-    ]
+    order = drawing_order(responses, ENGINE_STYLE)
     ncols = 2 if len(names) > 1 else 1
     nrows = (len(names) + ncols - 1) // ncols
     fig, axes = plt.subplots(
@@ -43,7 +47,7 @@ def plot_responses(
     for ax, name in zip(axes.flat, names, strict=False):
         for eng in order:
             resp = responses[eng]
-            label, style = ENGINE_STYLE.get(eng, (eng, {}))
+            label, style = engine_look(eng, ENGINE_STYLE)
             ax.plot(resp.time, resp.signals[name], label=label, **style)
         ax.set_ylabel(axis_label(first, name))
         ax.grid(True, lw=0.3, alpha=0.5)

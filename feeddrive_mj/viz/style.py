@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.results import Response
 
 RGB = tuple[float, float, float]
@@ -41,29 +42,75 @@ SYMBOLS: dict[str, str] = {
 # Time-response plots (response.png)
 # --------------------------------------------------------------------------------------------
 
-#: Engine -> (label, line style), in drawing order (bottom to top). MuJoCo is a thin solid line
-#: over the reference's thicker one, so agreement shows as one line and disagreement as two.
-ENGINE_STYLE: dict[str, tuple[str, dict[str, Any]]] = {
-    "reference:corrected": ("reference (corrected)", dict(color="0.25", lw=2.6, alpha=0.55)),
-    "reference:as-printed": ("reference (as printed)", dict(color="tab:orange", lw=1.4, ls="--")),
-    "mujoco": ("MuJoCo", dict(color="tab:blue", lw=0.9)),
+#: An engine's style key (its registry entry's ``style``: ``judge``, ``variant``,
+#: ``simulator``) -> line properties, in drawing order (bottom to top). A simulator is a thin
+#: solid line over the judging reference's thicker one, so agreement shows as one line and
+#: disagreement as two. The engine's label is its registry label.
+ENGINE_STYLE: dict[str, dict[str, Any]] = {
+    "judge": dict(color="0.25", lw=2.6, alpha=0.55),
+    "variant": dict(color="tab:orange", lw=1.4, ls="--"),
+    "simulator": dict(color="tab:blue", lw=0.9),
 }
+
+
+def engine_label(engine: str) -> str:
+    """An engine's label (its registry label; an unregistered name is its own label)."""
+    entry = engine_registry.REGISTRY.get(engine)
+    return entry.label if entry is not None else engine
+
+
+def engine_style_key(engine: str) -> str | None:
+    """An engine's style key (None for an unregistered name)."""
+    entry = engine_registry.REGISTRY.get(engine)
+    return entry.style if entry is not None else None
+
+
+def drawing_order(engines: Any, table: dict[str, Any]) -> list[str]:
+    """``engines`` in the drawing order of a style ``table``: those whose style key is in it,
+    by the table's order (bottom to top), then the others in the order given."""
+    engines = list(engines)
+    keys = list(table)
+    known = [e for e in engines if engine_style_key(e) in table]
+    known.sort(key=lambda e: keys.index(engine_style_key(e)))
+    return known + [e for e in engines if e not in known]
+
+
+def engine_look(
+    engine: str, table: dict[str, dict[str, Any]], default: dict[str, Any] | None = None
+) -> tuple[str, dict[str, Any]]:
+    """(label, properties) of an engine in a style ``table`` (``default`` if its key is not
+    in it)."""
+    props = table.get(engine_style_key(engine) or "", default if default is not None else {})
+    return engine_label(engine), dict(props)
+
 
 # --------------------------------------------------------------------------------------------
 # The paper's figures (the program sets the colour and dash pattern, the engine the width)
 # --------------------------------------------------------------------------------------------
 
-#: Engines drawn, bottom to top: (engine, label, extra line properties). The program's colour
-#: and line style come from the figure.
-FIGURE_ENGINES: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("reference:corrected", "reference (corrected)", dict(lw=2.6, alpha=0.45)),
-    ("mujoco", "MuJoCo", dict(lw=0.8, alpha=1.0)),
-)
-#: Legend entries of the engines (program-neutral greys): (label, line properties).
-FIGURE_ENGINE_LEGEND: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("reference (corrected)", dict(color="0.4", lw=2.6, alpha=0.45)),
-    ("MuJoCo", dict(color="0.1", lw=0.8)),
-)
+#: Style keys of the engines drawn, bottom to top -> extra line properties (the program's
+#: colour and line style come from the figure). Engines of other styles are not drawn.
+FIGURE_ENGINES: dict[str, dict[str, Any]] = {
+    "judge": dict(lw=2.6, alpha=0.45),
+    "simulator": dict(lw=0.8, alpha=1.0),
+}
+
+
+def drawn_engines(engines: Any) -> list[str]:
+    """The engines among ``engines`` that the paper's figures draw (a style key of
+    :data:`FIGURE_ENGINES`), bottom to top."""
+    return [
+        e for e in drawing_order(engines, FIGURE_ENGINES) if engine_style_key(e) in FIGURE_ENGINES
+    ]
+
+
+#: Legend entries of the engines (program-neutral greys), by style key.
+FIGURE_ENGINE_LEGEND: dict[str, dict[str, Any]] = {
+    "judge": dict(color="0.4", lw=2.6, alpha=0.45),
+    "simulator": dict(color="0.1", lw=0.8),
+}
+#: Extra marker of an engine's line in the frequency map, by style key.
+MODE_MAP_MARKERS: dict[str, dict[str, Any]] = {"simulator": dict(marker=".", ms=3.0)}
 #: Matplotlib dash patterns for the paper's line styles.
 FIGURE_DASHES: dict[str, Any] = {
     "solid": "-",
@@ -93,15 +140,12 @@ MODE_DRAWN_AMPLITUDE = 0.08
 # Sweep figures (feeddrive_mj.viz.sweep)
 # --------------------------------------------------------------------------------------------
 
-#: Engine -> (label, marker properties) of a 1-axis sweep; the fitted power law is a line in
-#: the same colour.
-SWEEP_ENGINE_STYLE: dict[str, tuple[str, dict[str, Any]]] = {
-    "reference:corrected": (
-        "reference (corrected)",
-        dict(color="0.3", marker="o", ms=7, alpha=0.5),
-    ),
-    "reference:as-printed": ("reference (as printed)", dict(color="tab:orange", marker="s", ms=4)),
-    "mujoco": ("MuJoCo", dict(color="tab:blue", marker="x", ms=5)),
+#: Style key -> marker properties of a 1-axis sweep; the fitted power law is a line in the
+#: same colour.
+SWEEP_ENGINE_STYLE: dict[str, dict[str, Any]] = {
+    "judge": dict(color="0.3", marker="o", ms=7, alpha=0.5),
+    "variant": dict(color="tab:orange", marker="s", ms=4),
+    "simulator": dict(color="tab:blue", marker="x", ms=5),
 }
 #: Line of a fitted power law.
 SWEEP_FIT_LINE: dict[str, Any] = dict(lw=0.9, ls="--")
@@ -171,10 +215,12 @@ DESIGN_SHAPER_COLORS: dict[str, str] = {
     "EI": "#009E73",
     "2-mode": "#CC79A7",
 }
-#: Marker of each engine in the ranking figure (the bar is the deciding engine's score).
+#: Marker of each engine in the ranking figure, by style key (the bar is the deciding
+#: engine's score).
 DESIGN_ENGINE_MARKERS: dict[str, dict[str, Any]] = {
-    "reference:corrected": dict(marker="|", color="black", ms=9, mew=1.6),
-    "mujoco": dict(marker="o", mfc="none", color="tab:blue", ms=5, mew=1.0),
+    "judge": dict(marker="|", color="black", ms=9, mew=1.6),
+    "variant": dict(marker="s", mfc="none", color="tab:orange", ms=5, mew=1.0),
+    "simulator": dict(marker="o", mfc="none", color="tab:blue", ms=5, mew=1.0),
 }
 #: The friction floor (the best score any program can reach) in the ranking figure.
 DESIGN_FLOOR_LINE: dict[str, Any] = dict(color="tab:red", lw=1.0, ls="--")

@@ -32,6 +32,8 @@ from feeddrive_mj.viz.style import (  # noqa: E402
     SWEEP_ENGINE_STYLE,
     SWEEP_FIT_LINE,
     SWEEP_PANEL_SIZE,
+    engine_label,
+    engine_look,
 )
 
 if TYPE_CHECKING:
@@ -73,7 +75,7 @@ def plot_sweep_1d(data: Columns, axis: str, engines: Sequence[str]) -> Figure:
     for ax, metric in zip(axes.flat, metrics, strict=False):
         for engine in engines:
             rows = _ok(data, engine)
-            label, style = SWEEP_ENGINE_STYLE.get(engine, (engine, dict(marker="o")))
+            label, style = engine_look(engine, SWEEP_ENGINE_STYLE, dict(marker="o"))
             x = [data[axis][i] for i in rows]
             y = [data[metric][i] for i in rows]
             if categorical:
@@ -156,7 +158,7 @@ def plot_sweep_2d(data: Columns, axes_keys: Sequence[str], engine: str) -> Figur
         ax.set_title(metric, fontsize=9, pad=12)  # clear of the colour bar's scale factor
         ax.set_xlabel(kx, fontsize=8)
         ax.set_ylabel(ky, fontsize=8)
-    label = SWEEP_ENGINE_STYLE.get(engine, (engine, {}))[0]
+    label = engine_label(engine)
     fig.suptitle(f"sweep over {kx} and {ky}: {label}", fontsize=10)
     fig.tight_layout()
     return fig

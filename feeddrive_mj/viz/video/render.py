@@ -3,7 +3,7 @@ ghost, and a panel with the h1 traces.
 
 >>> import feeddrive_mj
 >>> from feeddrive_mj.viz.video.render import render_video
->>> result = feeddrive_mj.run("cycloidal-v0.04", engine="both")    # doctest: +SKIP
+>>> result = feeddrive_mj.run("cycloidal-v0.04")    # doctest: +SKIP
 >>> render_video(result, "out/v004.mp4")                            # doctest: +SKIP
 {'path': 'out/v004.mp4', 'frames': 361, 'fps': 30, 'magnification': 1000.0, ...}
 
@@ -320,7 +320,7 @@ def render_video(
     ----------
     run : FinishedRun or mapping of Response
         What to show: an object with ``.scenario`` and ``.responses`` (e.g. the ``RunResult``
-        of ``feeddrive_mj.run(..., engine="both")``), or the responses by engine name with
+        of ``feeddrive_mj.run(...)``), or the responses by engine name with
         ``scenario``. The ``"mujoco"`` response is required; a reference response is drawn as
         the ghost. Nothing is run here.
     out : path

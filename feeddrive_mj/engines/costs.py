@@ -1,0 +1,77 @@
+"""What one run of an engine asks for, estimated from the scenario alone, before it starts.
+
+Each registry entry (:class:`feeddrive_mj.engines.Spec`) names one of these hooks;
+:mod:`feeddrive_mj.runs.budget` adds them up and refuses a run beyond its budget. A
+:class:`Cost` is counted in one of the budget's units (``rk4_steps``, ``reference_fev``).
+
+Nothing here loads MuJoCo; :func:`reference` loads SciPy (the reference's default tolerance),
+so the budget calls the hooks with interrupts deferred.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.inputs.timescales import piece_scales
+
+#: The reference's right-hand-side evaluations per radian of the fastest motion at the
+#: calibration tolerance (the paper's presets: 8.5 to 9.0 at rtol 1e-10).
+REFERENCE_FEV_PER_RADIAN = 10.0
+REFERENCE_FEV_RTOL = 1e-10
+#: DOP853's steps grow as rtol^(-1/8) (its order).
+REFERENCE_ORDER = 8
+
+
+@dataclass(frozen=True)
+class Cost:
+    """One engine's estimated work for one run.
+
+    Attributes
+    ----------
+    unit : str
+        The budget it counts against (a key of ``feeddrive_mj.runs.budget.BUDGET``).
+    amount : float
+        How many of them.
+    what : str
+        Their name in messages and progress lines (``RK4 steps``).
+    """
+
+    unit: str
+    amount: float
+    what: str
+
+
+def mujoco(scenario: Scenario) -> Cost:
+    """MuJoCo's RK4 steps (exact): output samples times substeps plus the split steps."""
+    steps = float(scenario.n_output() - 1) * scenario.substeps() + split_steps(scenario)
+    return Cost("rk4_steps", steps, "RK4 steps")
+
+
+def split_steps(scenario: Scenario) -> int:
+    """The extra MuJoCo steps: one per breakpoint inside the window that falls inside a step
+    (a breakpoint within 1e-9 steps of a step boundary starts that step instead)."""
+    sc = scenario
+    h = sc.timestep()
+    n = 0
+    for tb in sc.program().breakpoints:
+        k = tb / h
+        if tb <= sc.simulation.t_end and abs(k - round(k)) > 1e-9:
+            n += 1
+    return n
+
+
+def reference(scenario: Scenario) -> Cost:
+    """The reference's right-hand-side evaluations: :data:`REFERENCE_FEV_PER_RADIAN` per radian
+    of the fastest motion, scaled by the tolerance."""
+    from feeddrive_reference import DEFAULT_RTOL
+
+    sc = scenario
+    rtol = sc.simulation.rtol if sc.simulation.rtol is not None else DEFAULT_RTOL
+    radians = sc.simulation.t_end * sc.machine.natural_frequency_bound()
+    # the program's own oscillations, piece by piece
+    radians += sum(2.0 * math.pi * d / tau for d, tau, _, _ in piece_scales(sc.program()))
+    tolerance = (REFERENCE_FEV_RTOL / rtol) ** (1.0 / REFERENCE_ORDER)
+    fev = REFERENCE_FEV_PER_RADIAN * radians * max(1.0, tolerance)
+    return Cost("reference_fev", fev, "right-hand-side evaluations")
