@@ -8,12 +8,11 @@ just before (a quiet machine's ~0.25 s and ~0.5 s), wall / engine sum (below 1: 
 worker processes overlap the runs), and the CPU time of the design and its workers, which a
 busy machine inflates far less than the wall time (over the workers: the wall time on an idle
 machine, if the runs spread perfectly). Then min and median over the repeats. The budget is 20 s
-on a 2-core machine for the default (``--engine reference``); ``--engine both`` times the full
-two-engine ranking. The load average is printed: on a shared machine the CPU time is the figure
-that carries over.
+on a 2-core machine for the default; ``--engines reference,mujoco`` times the full two-engine
+ranking. The load average is printed: on a shared machine the CPU time is what carries over.
 
-    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--engine E] [--jobs N]
-        [--repeat K] [--optimize] [--out DIR]
+    .venv/bin/python benchmarks/bench_design.py [--preset NAME] [--workers N] [--repeat K]
+        [--optimize] [--out DIR]
 """
 
 from __future__ import annotations
@@ -62,8 +61,8 @@ def _cpu() -> float:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--preset", default="cycloidal-v0.01")
-    p.add_argument("--engine", default="reference", choices=("reference", "mujoco", "both"))
-    p.add_argument("--jobs", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--engines", default=None, help="as feeddrive design --engines")
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--optimize", action="store_true")
     p.add_argument("--out", type=Path, default=None, help="keep the last run's files here")
@@ -73,8 +72,8 @@ def main() -> int:
 
     unit = _unit_runs(args.preset)
     print(
-        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, jobs = "
-        f"{args.jobs or 'default'}, preset {args.preset}, engine {args.engine}"
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, workers = "
+        f"{args.workers or 'default'}, preset {args.preset}, engines {args.engines or 'default'}"
     )
     print(
         f"one run of the given program: reference {unit['reference:corrected']:.3f} s, "
@@ -86,7 +85,7 @@ def main() -> int:
             out = args.out if args.out is not None and k == args.repeat - 1 else Path(tmp)
             t0, c0 = time.perf_counter(), _cpu()
             design(
-                args.preset, out, args.engine, optimize=args.optimize, jobs=args.jobs,
+                args.preset, out, args.engines, optimize=args.optimize, workers=args.workers,
                 progress=False,
             )  # fmt: skip
             wall, cpu = time.perf_counter() - t0, _cpu() - c0
@@ -105,8 +104,8 @@ def main() -> int:
                   f"({v['seconds'] / v['runs']:.3f} s each)")  # fmt: skip
         print(f"  wall / engine sum            {wall / total:.3f}")
         # on an idle machine the wall time is about the CPU time over the workers
-        print(f"  CPU time (with the workers)  {cpu:7.2f} s; / {args.jobs or os.cpu_count()} "
-              f"workers = {cpu / (args.jobs or os.cpu_count()):.2f} s")  # fmt: skip
+        print(f"  CPU time (with the workers)  {cpu:7.2f} s; / {args.workers or os.cpu_count()} "
+              f"workers = {cpu / (args.workers or os.cpu_count()):.2f} s")  # fmt: skip
         print(f"  wall / one reference run     {wall / unit['reference:corrected']:.1f}")
         print(f"  wall / one MuJoCo run        {wall / unit['mujoco']:.1f}")
     print(f"wall over {len(walls)} runs: min {min(walls):.2f} s, median "

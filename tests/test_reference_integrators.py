@@ -214,7 +214,7 @@ def test_the_cli_option_chooses_for_the_command_only(tmp_path) -> None:
     scenario.write_text(sc.to_toml(), encoding="utf-8")
     out = tmp_path / "run"
     proc = feeddrive(
-        "run", str(scenario), "--engine", "reference", "--reference-integrator", "scipy",
+        "run", str(scenario), "--engines", "reference", "--reference-integrator", "scipy",
         "--no-plot", "--out", str(out),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr

@@ -88,11 +88,28 @@ def _positions(text: str) -> list[float]:
     return values
 
 
+def _engine_list(text: str) -> list[str]:
+    """argparse type: registry names separated by commas (``feeddrive_mj.engines.select``)."""
+    from feeddrive_mj import engines
+    from feeddrive_mj.checks import ScenarioError
+
+    try:
+        return engines.select(text)
+    except ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("engines: ")) from None
+
+
 def _add_engine_args(p: argparse.ArgumentParser) -> None:
     from feeddrive_mj import engines
 
-    p.add_argument("--engine", choices=engines.CHOICES, default="both")
-    p.add_argument("--reference-variant", choices=engines.REFERENCE_VARIANTS, default="corrected")
+    names = ", ".join([*engines.REGISTRY, *engines.ALIASES])
+    p.add_argument(
+        "--engines",
+        type=_engine_list,
+        default=None,
+        metavar="E1,E2",
+        help=f"engines, separated by commas: {names} (default {','.join(engines.DEFAULT)})",
+    )
     _add_integrator_arg(p)
 
 
@@ -105,6 +122,12 @@ def _add_integrator_arg(p: argparse.ArgumentParser) -> None:
         default=None,
         help="the reference's DOP853: CyRK's compiled one or SciPy's (default: the scenario's "
         f"simulation.reference_integrator, else cyrk; also ${engines.REFERENCE_INTEGRATOR_ENV})",
+    )
+
+
+def _add_workers_arg(p: argparse.ArgumentParser, what: str = "processes") -> None:
+    p.add_argument(
+        "--workers", type=_positive_int, default=None, metavar="N", help=f"{what} (default: cores)"
     )
 
 
@@ -138,7 +161,7 @@ def _reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the main job: every paper preset, figures and report")
     p.add_argument("--out", type=_out_path, default=Path("out/reproduce"), metavar="DIR")
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
-    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
+    _add_workers_arg(p)
     p.add_argument(
         "--publish",
         action="store_true",
@@ -213,13 +236,7 @@ def _sweep(sub) -> None:
     p.add_argument("sweep_file", type=Path, metavar="SWEEP.toml", help="sweep file (docs/sweep.md)")
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
     _add_engine_args(p)
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help="processes (default: cores)",
-    )
+    _add_workers_arg(p)
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="Dask: 'local' or tcp://HOST:PORT"
     )
@@ -229,27 +246,32 @@ def _sweep(sub) -> None:
 
 
 def _design(sub) -> None:
-    from feeddrive_mj import engines
-
     p = sub.add_parser(
         "design", help="rank programs of the scenario's move time by residual vibration"
     )
     _add_scenario_args(p)
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
+    from feeddrive_mj import engines
+
+    names = ", ".join([*engines.REGISTRY, *engines.ALIASES])
     p.add_argument(
-        "--engine",
-        choices=engines.CHOICES,
-        default="reference",
-        help="the engine(s) that rank: reference (default; MuJoCo confirms its top --confirm, "
-        "the given program and the paper's best), mujoco, or both (every candidate on both)",
+        "--engines",
+        type=_engine_list,
+        default=None,
+        metavar="E1,E2",
+        help=f"the engines that rank, separated by commas: {names} (default: the corrected "
+        "reference ranks and MuJoCo confirms its top --confirm, the given program and the "
+        "paper's best; reference,mujoco ranks every candidate on both)",
     )
     p.add_argument(
         "--confirm",
         type=_nonnegative_int,
         default=None,
         metavar="N",
-        help="with --engine reference: how many of its best MuJoCo reruns (default 5; 0: none)",
+        help="with the reference alone ranking: how many of its best MuJoCo reruns (default 5; "
+        "0: none)",
     )
+    _add_integrator_arg(p)
     p.add_argument("--optimize", action="store_true", help="also tune the best program (SciPy)")
     p.add_argument(
         "--optimize-band",
@@ -259,8 +281,7 @@ def _design(sub) -> None:
         help="tune for the worst of frequency errors -B, 0, +B (e.g. 0.1; default 0)",
     )
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness study")
-    p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
-    _add_integrator_arg(p)
+    _add_workers_arg(p)
 
 
 #: Each command's arguments, in the order ``feeddrive --help`` lists them.

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,8 +50,10 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike, shared_pool
 from feeddrive_mj.runs.runner import resolve_scenario
 
-REFERENCE = "reference:corrected"
 Runs = Mapping[Hashable, Measured]
+
+#: The engine that ranks alone by default (the judge: the corrected reference).
+JUDGE = engine_registry.judge(engine_registry.REGISTRY)
 
 
 class _Progress:
@@ -63,10 +65,10 @@ class _Progress:
         self.bar = tqdm(desc="design runs", unit="run", file=sys.stderr, disable=not enabled)
         self.walls: dict[str, list[float]] = {}
 
-    def run(self, tasks: list[Task], jobs: ExecutorLike) -> dict[Hashable, Measured]:
+    def run(self, tasks: list[Task], workers: ExecutorLike) -> dict[Hashable, Measured]:
         self.bar.total = (self.bar.total or 0) + len(tasks)
         self.bar.refresh()
-        return run_tasks(tasks, jobs, self._done)
+        return run_tasks(tasks, workers, self._done)
 
     def _done(self, task: Task, m: Measured) -> None:
         self.walls.setdefault(task.engine, []).append(m.wall)
@@ -82,10 +84,10 @@ class _Progress:
 
 def run_design(
     scenario: Scenario | str | Path,
-    engine: str = "reference",
+    engines: str | Sequence[str] | None = None,
     settings: Settings | None = None,
     optimize: bool = False,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
     progress: bool = True,
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
@@ -102,15 +104,16 @@ def run_design(
     settings = settings or Settings()
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
-    engines = tuple(engine_registry.expand(engine, "corrected"))
-    decider = REFERENCE if REFERENCE in engines else "mujoco"
-    confirm = settings.confirm if engines == (REFERENCE,) else 0
+    # None: the judge (the corrected reference) ranks alone and MuJoCo confirms a subset
+    engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
+    decider = engine_registry.judge(engines) or engines[0]
+    confirm = settings.confirm if engines == (JUDGE,) else 0
     # The engines (MuJoCo, the reference's kernels and CyRK) are loaded here, before the
     # workers of the one pool of the whole design fork, so that they inherit them.
     for name in (*engines, *([CONFIRMING] if confirm else [])):
         engine_registry.get(name)
     bar = _Progress(progress)
-    with shared_pool(jobs, POOL_ITEMS) as pool:
+    with shared_pool(workers, POOL_ITEMS) as pool:
         try:
             doc, plan, marks = _study(sc, engines, decider, settings, optimize, confirm, pool, bar)
         finally:
@@ -251,6 +254,10 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
     paper's best."""
     ranked, floors, given = doc["ranked_signals"], doc["floors"], doc["given_residual"]
     rows, scores = [], {e: {} for e in plan.engines}
+    pairs = engine_registry.comparison_pairs(plan.engines)
+    top = engine_registry.judge(plan.engines)
+    # the first engine compared against the judge (a simulator against the reference)
+    pair = next((p for p in pairs if p[1] == top), pairs[0] if pairs else None)
     for c in plan.candidates:
         row = {
             "name": c.name,
@@ -272,8 +279,8 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
                 "during": m.during,
                 "peak_thrust": m.peak_thrust,
             }
-        if "mujoco" in plan.engines and REFERENCE in plan.engines:
-            mj, ref = runs[("rank", c.name, "mujoco")], runs[("rank", c.name, REFERENCE)]
+        if pair is not None:
+            mj, ref = runs[("rank", c.name, pair[0])], runs[("rank", c.name, pair[1])]
             row["agreement"] = {
                 "nrmse": {n: nrmse_kept(mj, ref, n) for n in KEPT},
                 "residual_difference": {
@@ -286,8 +293,8 @@ def _ranking_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str
         for e in plan.engines:
             row["engines"][e]["rank"] = orders[e].index(row["name"]) + 1
     out: dict[str, Any] = {"candidates": rows, "ranking": orders}
-    if len(plan.engines) == 2:
-        out["agreement"] = agreement(orders["mujoco"], orders[REFERENCE], top=5)
+    if pair is not None:
+        out["agreement"] = agreement(orders[pair[0]], orders[pair[1]], top=5)
     paper = [r for r in rows if r["paper"]]
     if not paper:  # none of the paper's programs among the bases chosen
         return out
