@@ -178,6 +178,7 @@ def test_the_paper_runs_agree_between_the_integrators() -> None:
         assert nfev_cyrk == nfev_scipy, f"{name} {variant}: {nfev_cyrk} != {nfev_scipy} calls"
 
 
+@pytest.mark.slow
 def test_without_cyrk_scipy_runs_and_says_so_once() -> None:
     """CyRK made unimportable: one line on stderr for several runs, SciPy's integrator."""
     import subprocess
