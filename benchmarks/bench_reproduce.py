@@ -7,7 +7,7 @@ prints the wall time of the process and of each phase, minimum and median over t
 two ratios measured within each repeat: the job's wall time over the sum of its engine runs'
 own wall times (below 1 when the worker processes overlap the runs; what exceeds the engine
 share is the files, figures, report and start-up), and the job's CPU time over its wall time
-(how much of the 2 cores it keeps busy). The budget is 10 s on a 2-core machine.
+(how much of the 2 cores it keeps busy). The budget is 5 s on an idle 2-core machine.
 
     .venv/bin/python benchmarks/bench_reproduce.py [--workers N] [--no-sensitivity] [--repeat K]
 """
@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-BUDGET_S = 10.0
+BUDGET_S = 5.0
 
 
 def one_job(jobs: int | None, sensitivity: bool) -> dict:
