@@ -217,7 +217,7 @@ def test_reference_imports_stay_in_their_layer():
             room = rest.split(".", 1)[0]
             ok = (
                 top in sys.stdlib_module_names
-                or top in ("numpy", "scipy", "numba", "feeddrive_reference", "__future__")
+                or top in ("numpy", "scipy", "numba", "CyRK", "feeddrive_reference", "__future__")
                 or (top == "feeddrive_mj" and room in ALLOWED_FEEDDRIVE)
             )
             assert ok, f"{path.name} imports {name}"
