@@ -151,12 +151,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
     from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
+    from feeddrive_mj.runs.executor import check_address
     from feeddrive_mj.runs.sweep import run_sweep
 
-    if args.scheduler not in (None, "local") and args.workers is not None:
-        raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
+    if args.scheduler not in (None, "local"):
+        check_address(args.scheduler)
+        if args.workers is not None:
+            raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
     names = engine_registry.expand(args.engine, args.reference_variant)
-    sweep = load_sweep(args.sweep_file)  # every point validated before anything runs
+    sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
     report = run_sweep(
         sweep,
         args.out,
@@ -166,11 +169,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         keep_histories=args.keep_histories,
         progress=not args.no_progress,
         figures=not args.no_figures,
+        budget=args.budget,
+        replace=args.replace,
+        announce=lambda line: print(line, file=sys.stderr),
     )
     print(
         f"sweep: {report.n_points} points x {report.n_engines} engines: ran {report.ran}, "
         f"skipped {report.skipped} finished before, {report.errors} error rows"
     )
+    for text, count in report.causes.items():
+        print(f"sweep: {count} error rows: {text}", file=sys.stderr)
     for engine, fits in report.fits.items():
         fit = fits.get("h1_after_stop_10")
         if fit is not None:

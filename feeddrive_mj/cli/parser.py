@@ -59,6 +59,25 @@ def _add_budget_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_replace_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="replace the folder of an earlier run of this command whole",
+    )
+
+
+def _band(text: str) -> float:
+    """argparse type: a relative frequency error 0 <= B < 0.5 (the design's range)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 0.5), got {text!r}") from None
+    if not 0.0 <= value < 0.5:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 0.5), got {text!r}")
+    return value
+
+
 def _add_scenario_args(p: argparse.ArgumentParser) -> argparse._MutuallyExclusiveGroup:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("scenario", nargs="?", metavar="SCENARIO.toml", help="scenario file (TOML)")
@@ -113,6 +132,7 @@ def _presets(sub) -> None:
 def _reproduce(sub) -> None:
     p = sub.add_parser("reproduce", help="the main job: every paper preset, figures and report")
     p.add_argument("--out", type=_out_path, default=Path("out/reproduce"), metavar="DIR")
+    _add_replace_arg(p)
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
     p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
     p.add_argument(
@@ -172,6 +192,8 @@ def _modes(sub) -> None:
     )
     _add_engine_args(p)
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
+    _add_replace_arg(p)
+    _add_budget_arg(p)
 
 
 def _program(sub) -> None:
@@ -201,6 +223,8 @@ def _sweep(sub) -> None:
     p.add_argument("--keep-histories", action="store_true", help="also write runs/<run_id>/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="skip the sweep's figures")
+    _add_replace_arg(p)
+    _add_budget_arg(p)
 
 
 def _design(sub) -> None:
@@ -215,13 +239,16 @@ def _design(sub) -> None:
     p.add_argument("--optimize", action="store_true", help="also tune the best program (SciPy)")
     p.add_argument(
         "--optimize-band",
-        type=float,
-        default=0.0,
+        type=_band,
+        default=None,
         metavar="B",
-        help="tune for the worst of frequency errors -B, 0, +B (e.g. 0.1; default 0)",
+        help="with --optimize: tune for the worst of frequency errors -B, 0, +B (0 <= B < 0.5, "
+        "e.g. 0.1; default 0)",
     )
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness study")
     p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
+    _add_replace_arg(p)
+    _add_budget_arg(p)
 
 
 #: Each command's arguments, in the order ``feeddrive --help`` lists them.

@@ -271,36 +271,37 @@ _BOMS = {
 }
 
 
-def read_text_file(path: Path) -> str:
-    """The text of a small regular UTF-8 file, or a one-line ScenarioError naming it."""
+def read_text_file(path: Path, what: str = "scenario file", suffix: str = ".toml") -> str:
+    """The text of a small regular UTF-8 file (a ``what``), or a one-line ScenarioError naming
+    it."""
     try:
         info = path.stat()
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario file ({os_error_words(exc)})") from None
+        raise ScenarioError(f"{path}: cannot read {what} ({os_error_words(exc)})") from None
     if stat.S_ISDIR(info.st_mode):
-        raise ScenarioError(f"{path}: is a folder, not a scenario file")
+        raise ScenarioError(f"{path}: is a folder, not a {what}")
     if not stat.S_ISREG(info.st_mode):
-        raise ScenarioError(f"{path}: not a regular file (a pipe or device); give a .toml file")
+        raise ScenarioError(f"{path}: not a regular file (a pipe or device); give a {suffix} file")
     if info.st_size > MAX_FILE_BYTES:
         raise ScenarioError(
-            f"{path}: {info.st_size} bytes is too large for a scenario file "
+            f"{path}: {info.st_size} bytes is too large for a {what} "
             f"(at most {MAX_FILE_BYTES})"
         )
     try:
         with open(path, "rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario file ({os_error_words(exc)})") from None
+        raise ScenarioError(f"{path}: cannot read {what} ({os_error_words(exc)})") from None
     for bom, encoding in _BOMS.items():
         if data.startswith(bom):
-            raise ScenarioError(f"{path}: is {encoding} text; save the scenario as UTF-8")
+            raise ScenarioError(f"{path}: is {encoding} text; save the {what} as UTF-8")
     data = data.removeprefix(codecs.BOM_UTF8)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(
             f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
-            "a scenario is a TOML text file"
+            f"a {what} is a text file"
         ) from None
     if "\x00" in text:
         raise ScenarioError(f"{path}: not a text file (it holds NUL bytes)")

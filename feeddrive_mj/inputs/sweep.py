@@ -16,19 +16,22 @@ A sweep file is TOML (docs/sweep.md)::
 
 Every point's scenario is validated when the file is read, before anything runs; a bad point
 is a one-line :class:`ScenarioError` naming the point, its values and the key. Each point
-carries a run id: a hash of its scenario (everything but the name), so that a rerun of the
-same scenario is recognised whatever the file around it.
+carries a run id: a hash of its scenario (everything but the name, and every input read from
+elsewhere, such as a tabulated move's samples), so that a rerun of the same scenario is
+recognised whatever the file around it. A value for one key of an exclusive pair
+(:data:`EXCLUSIVE`: ``motion.duration`` / ``motion.v_max``) replaces the other key of the base.
+The points are made when asked for (:class:`SweepPoints`), never held all at once, and a sweep
+of more than :data:`MAX_POINTS` points (times the budget factor) is refused before any is made.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import json
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +40,12 @@ import numpy as np
 
 from feeddrive_mj.checks import ScenarioError, check_keys, number
 from feeddrive_mj.inputs.presets import preset
-from feeddrive_mj.inputs.scenario import Scenario, load_scenario, scenario_from_dict
+from feeddrive_mj.inputs.scenario import (
+    Scenario,
+    load_scenario,
+    read_text_file,
+    scenario_from_dict,
+)
 
 #: Sections whose keys an axis or an override may name (``section.key``).
 SECTIONS = ("machine", "motion", "cutting", "simulation", "units")
@@ -48,6 +56,13 @@ _MODE_KEYS = {"grid": frozenset({"mode"}), "zip": frozenset({"mode"})}
 _MODE_KEYS["sample"] = frozenset({"mode", "n", "seed"})
 _RANGE_KEYS = frozenset({"start", "stop", "num", "spacing"})
 _SAMPLE_KEYS = frozenset({"low", "high", "spacing"})
+#: The most points a sweep file may hold, times the budget factor (``--budget``): each point is
+#: validated when the file is read and its run id kept in memory (16 bytes and about a
+#: millisecond each), and the runs' cost is estimated point by point before any runs.
+MAX_POINTS = 100_000
+#: Keys of which a scenario takes exactly one: a value given for one (an axis or an override)
+#: replaces the other key of the base.
+EXCLUSIVE = (("motion.duration", "motion.v_max"),)
 
 
 @dataclass(frozen=True)
@@ -92,7 +107,10 @@ class Sweep:
         One of :data:`MODES`.
     axes : tuple of str
         The swept dotted keys, in file order.
-    points : tuple of SweepPoint
+    points : SweepPoints
+        The points, made when asked for (a sequence: ``len``, index, iteration).
+    replaced : tuple of (str, str)
+        ``(key, base key)``: the base keys that an axis or override replaces (:data:`EXCLUSIVE`).
     """
 
     source: str
@@ -101,22 +119,95 @@ class Sweep:
     name: str
     mode: str
     axes: tuple[str, ...]
-    points: tuple[SweepPoint, ...]
+    points: SweepPoints
+    replaced: tuple[tuple[str, str], ...] = ()
+
+
+class SweepPoints(Sequence[SweepPoint]):
+    """The points of a sweep, each made (and validated) when asked for.
+
+    ``values(i)`` gives a point's swept values without building its scenario; ``run_ids()``
+    the run ids of every point (computed once, when the file is read).
+    """
+
+    def __init__(
+        self,
+        base: Mapping[str, Any],
+        name: str,
+        keys: tuple[str, ...],
+        row: Callable[[int], tuple[Any, ...]],
+        n: int,
+    ) -> None:
+        self._base, self._name, self._keys, self._row, self._n = base, name, keys, row, n
+        self._ids: list[str] | None = None
+
+    def __len__(self) -> int:
+        return self._n
+
+    def values(self, i: int) -> tuple[tuple[str, Any], ...]:
+        """The swept keys and their values at point ``i``."""
+        return tuple(zip(self._keys, self._row(i), strict=True))
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(self._n))]
+        if not -self._n <= i < self._n:
+            raise IndexError(f"point {i}: the sweep has {self._n} points")
+        i %= self._n
+        values = self.values(i)
+        try:
+            sc = scenario_from_dict(apply(self._base, dict(values)), name=self._name)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{describe(i, values)}: {exc}") from None
+        rid = scenario_id(sc)
+        return SweepPoint(i, values, dataclasses.replace(sc, name=f"{self._name}-{rid}"), rid)
+
+    def run_ids(self) -> list[str]:
+        """Every point's run id, in order; validates every point (once) and refuses two points
+        with the same scenario."""
+        if self._ids is None:
+            ids: list[str] = []
+            seen: dict[str, int] = {}
+            for i in range(self._n):
+                rid = self[i].run_id
+                if rid in seen:
+                    raise ScenarioError(
+                        f"{describe(i, self.values(i))}: the same scenario as point {seen[rid]} "
+                        f"(run id {rid})"
+                    )
+                seen[rid] = i
+                ids.append(rid)
+            self._ids = ids
+        return list(self._ids)
+
+
+def describe(i: int, values: tuple[tuple[str, Any], ...]) -> str:
+    """``point 4 (motion.v_max = 0.005)``: a point for messages."""
+    return f"point {i} ({', '.join(f'{k} = {v!r}' for k, v in values)})"
 
 
 def scenario_id(scenario: Scenario) -> str:
     """A hash of the scenario's content (every section; the name excluded): 16 hex digits.
 
     Numbers enter by their shortest round-trip text (``repr``), so equal scenarios give equal
-    ids in any process and on any machine.
+    ids in any process and on any machine. What the scenario read from elsewhere enters too
+    (the program's options that its file does not hold: a tabulated move's samples), so a
+    changed move file under the same path is a new run.
     """
     data = {k: v for k, v in scenario.to_dict().items() if k != "name"}
+    written = data.get("motion", {})
+    read = {k: v for k, v in scenario.motion.options if k not in written}
+    if read:
+        data["motion_inputs"] = read
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, budget: float = 1.0) -> Sweep:
     """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it).
+
+    The file must be a regular UTF-8 file of at most ``MAX_FILE_BYTES`` (as a scenario file);
+    ``budget`` multiplies :data:`MAX_POINTS`.
 
     Raises
     ------
@@ -124,56 +215,78 @@ def load_sweep(path: str | Path) -> Sweep:
         One line naming the file, the key (and the point) and what is allowed.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read sweep file ({exc.strerror})") from None
+    text = read_text_file(path, "sweep file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        raise ScenarioError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
     try:
-        return sweep_from_dict(data, base_dir=path.resolve().parent, source=str(path), text=text)
+        return sweep_from_dict(
+            data, base_dir=path.resolve().parent, source=str(path), text=text, budget=budget
+        )
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
 
 def sweep_from_dict(
-    data: Mapping[str, Any], base_dir: Path, source: str = "<sweep>", text: str = ""
+    data: Mapping[str, Any],
+    base_dir: Path,
+    source: str = "<sweep>",
+    text: str = "",
+    budget: float = 1.0,
 ) -> Sweep:
-    """Expand and validate a sweep given as a dict in the file's layout."""
+    """Expand and validate a sweep given as a dict in the file's layout (``budget`` as for
+    :func:`load_sweep`)."""
     if not isinstance(data, Mapping):
         raise ScenarioError("sweep file: must be a table with [base] and [sweep]")
     tables = check_keys("sweep file", dict(data), {"base", "sweep"})
     for name in ("base", "sweep"):
         if name not in tables:
             raise ScenarioError(f"[{name}]: missing table (required)")
-    base, name = _base(tables["base"], base_dir)
+    base, name, replaced = _base(tables["base"], base_dir)
     mode, axes = _axes(tables["sweep"])
-    rows = _sample(tables["sweep"], axes) if mode == "sample" else _combine(mode, axes)
+    limit = max_points(budget)
+    if mode == "sample":
+        row, n = _sample(tables["sweep"], axes, limit)
+    else:
+        row, n = _combine(mode, axes, limit)
     keys = tuple(axes)
-    points, seen = [], {}
-    for i, row in enumerate(rows):
-        values = tuple(zip(keys, row, strict=True))
-        where = f"point {i} ({', '.join(f'{k} = {v!r}' for k, v in values)})"
-        try:
-            sc = scenario_from_dict(apply(base, dict(values)), name=name)
-        except ScenarioError as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
-        rid = scenario_id(sc)
-        if rid in seen:
-            raise ScenarioError(f"{where}: the same scenario as point {seen[rid]} (run id {rid})")
-        seen[rid] = i
-        sc = dataclasses.replace(sc, name=f"{name}-{rid}")
-        points.append(SweepPoint(i, values, sc, rid))
-    return Sweep(source, text, base, name, mode, keys, tuple(points))
+    replaced += tuple(
+        (k, other) for k in keys for other in partners(k) if _has(base, other) and other not in keys
+    )
+    points = SweepPoints(base, name, keys, row, n)
+    points.run_ids()  # every point validated now, before anything runs
+    return Sweep(source, text, base, name, mode, keys, points, replaced)
+
+
+def max_points(budget: float) -> int:
+    """The most points a sweep may hold under the budget factor ``budget``."""
+    if not (isinstance(budget, int | float) and math.isfinite(budget) and budget > 0):
+        raise ScenarioError(f"budget: must be a finite number > 0, got {budget!r}")
+    return max(1, int(MAX_POINTS * budget))
+
+
+def partners(key: str) -> tuple[str, ...]:
+    """The other keys of the exclusive pairs :data:`EXCLUSIVE` that hold ``key``."""
+    return tuple(o for pair in EXCLUSIVE if key in pair for o in pair if o != key)
+
+
+def _has(data: Mapping[str, Any], key: str) -> bool:
+    section, _, name = key.partition(".")
+    return isinstance(data.get(section), Mapping) and name in data[section]
 
 
 def apply(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """A copy of a scenario dict (file layout) with ``section.key`` values set."""
+    """A copy of a scenario dict (file layout) with ``section.key`` values set; a value for
+    one key of an exclusive pair (:data:`EXCLUSIVE`) drops the other key, unless the
+    overrides give both."""
     out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
     for key, value in overrides.items():
         section, name = split_key(key)
+        for other in partners(key):
+            if other not in overrides:
+                s2, n2 = split_key(other)
+                out.get(s2, {}).pop(n2, None)
         out.setdefault(section, {})[name] = value
     return out
 
@@ -192,13 +305,23 @@ def split_key(key: str) -> tuple[str, str]:
 def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dict[str, Any]:
     """Dotted keys of a table: ``"machine.mu" = v`` and ``machine.mu = v`` (a nested table)."""
     out: dict[str, Any] = {}
+
+    def put(key: str, value: Any) -> None:
+        if key in out:
+            raise ScenarioError(
+                f"[{where}] {key}: given twice (a quoted and a dotted key name the same key); "
+                "give it once"
+            )
+        out[key] = value
+
     for key, value in table.items():
         if key in fixed:
-            out[key] = value
+            put(key, value)
         elif key in SECTIONS and isinstance(value, dict):
-            out.update({f"{key}.{k}": v for k, v in value.items()})
+            for k, v in value.items():
+                put(f"{key}.{k}", v)
         else:
-            out[key] = value
+            put(key, value)
     for key in out:
         if key not in fixed:
             try:
@@ -208,8 +331,9 @@ def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dic
     return out
 
 
-def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
-    """``[base]``: a preset or a scenario file, keys to drop, then overrides; and its name."""
+def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str, tuple[tuple[str, str], ...]]:
+    """``[base]``: a preset or a scenario file, keys to drop, then overrides; its name; and the
+    base keys the overrides replace (:data:`EXCLUSIVE`)."""
     if not isinstance(table, dict):
         raise ScenarioError(f"[base]: must be a table, got {table!r}")
     flat = _flatten("base", table, _BASE_KEYS)
@@ -233,7 +357,13 @@ def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
             raise ScenarioError(f"[base] unset: {key} is not a key of the base scenario")
         del data[section][name]
     overrides = {k: v for k, v in flat.items() if k not in _BASE_KEYS}
-    return apply(data, overrides), sc.name
+    replaced = tuple(
+        (k, other)
+        for k in overrides
+        for other in partners(k)
+        if _has(data, other) and other not in overrides
+    )
+    return apply(data, overrides), sc.name, replaced
 
 
 def _axes(table: Any) -> tuple[str, dict[str, Any]]:
@@ -253,16 +383,56 @@ def _axes(table: Any) -> tuple[str, dict[str, Any]]:
     return mode, axes
 
 
-def _combine(mode: str, specs: Mapping[str, Any]) -> list[tuple[Any, ...]]:
-    """The points of a grid (product; first axis slowest) or a zip (same lengths)."""
-    axes = {k: _axis_values(k, spec) for k, spec in specs.items()}
-    if mode == "grid":
-        return list(itertools.product(*axes.values()))
-    lengths = {k: len(v) for k, v in axes.items()}
-    if len(set(lengths.values())) > 1:
+def _combine(
+    mode: str, specs: Mapping[str, Any], limit: int
+) -> tuple[Callable[[int], tuple[Any, ...]], int]:
+    """The points of a grid (product; first axis slowest) or a zip (same lengths), as a
+    function of the point's index and their number; refused beyond ``limit`` points before
+    any axis is made."""
+    lengths = {k: _axis_length(k, spec, limit) for k, spec in specs.items()}
+    if mode == "zip" and len(set(lengths.values())) > 1:
         listed = ", ".join(f"{k} has {n}" for k, n in lengths.items())
         raise ScenarioError(f"[sweep] mode zip: every axis needs the same length; {listed}")
-    return list(zip(*axes.values(), strict=True))
+    n = math.prod(lengths.values()) if mode == "grid" else next(iter(lengths.values()))
+    if n > limit:
+        shape = " x ".join(f"{k} {m}" for k, m in lengths.items())
+        raise ScenarioError(
+            f"[sweep]: the grid has {n:.3g} points ({shape}), more than the budget of {limit} "
+            f"points; make it smaller or raise the budget (--budget {_ceil_factor(n)})"
+        )
+    axes = [_axis_values(k, spec) for k, spec in specs.items()]
+    if mode == "zip":
+        return (lambda i: tuple(ax[i] for ax in axes)), n
+
+    def row(i: int) -> tuple[Any, ...]:
+        out = []
+        for ax in reversed(axes):  # the last axis varies fastest
+            i, k = divmod(i, len(ax))
+            out.append(ax[k])
+        return tuple(reversed(out))
+
+    return row, n
+
+
+def _ceil_factor(n: int) -> str:
+    return f"{math.ceil(n / MAX_POINTS):g}"
+
+
+def _axis_length(key: str, spec: Any, limit: int) -> int:
+    """The number of values of an axis, from its specification (nothing allocated)."""
+    if isinstance(spec, list):
+        return len(spec)
+    if isinstance(spec, dict) and "num" in spec:
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise ScenarioError(f"[sweep] {key}.num: must be an integer >= 1, got {num!r}")
+        if num > limit:
+            raise ScenarioError(
+                f"[sweep] {key}.num: {num} points is more than the budget of {limit} points; "
+                f"give a smaller num or raise the budget (--budget {_ceil_factor(num)})"
+            )
+        return num
+    return 1  # _axis_values refuses it with its own message
 
 
 def _axis_values(key: str, spec: Any) -> list[Any]:
@@ -306,8 +476,11 @@ def _spacing(where: str, table: Mapping[str, Any]) -> str:
     return spacing
 
 
-def _sample(table: Mapping[str, Any], specs: Mapping[str, Any]) -> list[tuple[float, ...]]:
-    """A Latin hypercube of ``n`` points over the axes' ranges (scipy.stats.qmc, ``seed``)."""
+def _sample(
+    table: Mapping[str, Any], specs: Mapping[str, Any], limit: int
+) -> tuple[Callable[[int], tuple[float, ...]], int]:
+    """A Latin hypercube of ``n`` points over the axes' ranges (scipy.stats.qmc, ``seed``), as
+    a function of the point's index and ``n``; ``n`` beyond ``limit`` is refused first."""
     from scipy.stats import qmc
 
     for key in ("n", "seed"):
@@ -319,6 +492,11 @@ def _sample(table: Mapping[str, Any], specs: Mapping[str, Any]) -> list[tuple[fl
         ):
             allowed = "an integer >= 1" if key == "n" else "an integer >= 0 (makes it repeatable)"
             raise ScenarioError(f"[sweep] {key}: mode sample needs {allowed}, got {value!r}")
+    if table["n"] > limit:
+        raise ScenarioError(
+            f"[sweep] n: {table['n']} points is more than the budget of {limit} points; give "
+            f"a smaller n or raise the budget (--budget {_ceil_factor(table['n'])})"
+        )
     lows, highs, logs = [], [], []
     for key, spec in specs.items():
         where = f"[sweep] {key}"
@@ -342,7 +520,10 @@ def _sample(table: Mapping[str, Any], specs: Mapping[str, Any]) -> list[tuple[fl
         logs.append(log)
     unit = qmc.LatinHypercube(d=len(specs), rng=np.random.default_rng(table["seed"]))
     cube = qmc.scale(unit.random(table["n"]), lows, highs)
-    return [
-        tuple(float(math.exp(x)) if log else float(x) for x, log in zip(row, logs, strict=True))
-        for row in cube
-    ]
+
+    def row(i: int) -> tuple[float, ...]:
+        return tuple(
+            float(math.exp(x)) if log else float(x) for x, log in zip(cube[i], logs, strict=True)
+        )
+
+    return row, int(table["n"])

@@ -36,6 +36,10 @@ BYTES_PER_SAMPLE = 1000.0
 BYTES_PER_SAMPLE_ENGINE = 500.0
 #: Runs estimated above this many steps or evaluations print progress lines.
 PROGRESS_THRESHOLD = 1e6
+#: The default budget of a study of many runs (a sweep, a design): 100 times a run's budget of
+#: RK4 steps and of reference evaluations, all runs together (the memory budget is a single
+#: run's: runs in flight at once are as many as the workers).
+STUDY_BUDGET = {"rk4_steps": 1e9, "reference_fev": 1e9}
 
 
 @dataclass(frozen=True)
@@ -174,3 +178,59 @@ def _nice_ceil(x: float) -> str:
         if mant * 10.0**e >= x:
             return f"{mant * 10.0**e:g}"
     return f"{10.0 ** (e + 1):g}"  # pragma: no cover - 10 * 10^e >= x always
+
+
+@dataclass
+class Total:
+    """The summed estimate of the runs of a study (:data:`STUDY_BUDGET`)."""
+
+    runs: int = 0
+    rk4_steps: float = 0.0
+    reference_fev: float = 0.0
+    memory: float = 0.0  # the largest single run's
+
+    def add(self, est: Estimate, count: int = 1) -> None:
+        """Count ``count`` runs of the estimate ``est``."""
+        self.runs += count
+        self.rk4_steps += count * est.rk4_steps
+        self.reference_fev += count * est.reference_fev
+        self.memory = max(self.memory, est.memory)
+
+    def ratio(self, factor: float = 1.0) -> float:
+        """The largest of the totals over their budgets (above 1: beyond the budget)."""
+        return max(getattr(self, k) / (v * factor) for k, v in STUDY_BUDGET.items())
+
+    def text(self) -> str:
+        """``about 7.2e+07 MuJoCo RK4 steps and 6.4e+07 reference evaluations in 1000 runs``."""
+        parts = []
+        if self.rk4_steps:
+            parts.append(f"{self.rk4_steps:.2g} MuJoCo RK4 steps")
+        if self.reference_fev:
+            parts.append(f"{self.reference_fev:.2g} reference evaluations")
+        what = " and ".join(parts) or "nothing"
+        return f"about {what} in {self.runs} runs (largest run {self.memory / 2**20:.3g} MiB)"
+
+
+def check_total(total: Total, what: str, factor: float = 1.0, of: int | None = None) -> None:
+    """Refuse a study whose summed estimate exceeds ``factor`` times :data:`STUDY_BUDGET`.
+
+    ``of``: the study's number of runs when ``total`` counts only its first ones (the check
+    stopped early): the message then extrapolates.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming ``what`` (``sweep``, ``design``), the estimate, the budget and the
+        factor (``--budget``) that would admit it.
+    """
+    ratio = total.ratio(factor)
+    if ratio <= 1.0:
+        return
+    share = 1.0 if of is None or not total.runs else of / total.runs
+    limits = " and ".join(f"{v * factor:.2g}" for v in STUDY_BUDGET.values())
+    first = "" if of is None else f"its first {total.runs} of {of} runs alone need "
+    raise ScenarioError(
+        f"{what}: {first}{total.text()}, more than the budget of {limits} (RK4 steps and "
+        f"reference evaluations); make it smaller or raise the budget "
+        f"(--budget {_nice_ceil(factor * ratio * share)})"
+    )

@@ -19,10 +19,15 @@ to processes, never to threads of one process: Dask workers run one thread each.
 
 from __future__ import annotations
 
+import ctypes
+import itertools
+import logging
 import multiprocessing as mp
 import os
+import signal
+import socket
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import CancelledError, Executor, Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -45,6 +50,37 @@ def worker_count(executor: ExecutorLike, n_items: int) -> int:
     return max(1, min(int(n), n_items))
 
 
+def die_with_parent(parent: int | None = None) -> None:
+    """Make this (worker) process end when its parent process ends, however it ends (a
+    SIGKILL, the kernel's OOM killer): Linux's ``PR_SET_PDEATHSIG``; elsewhere nothing.
+
+    ``parent``: the pid the worker was started by; if it is gone already (it died before
+    this call), the worker ends now.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: nothing to do
+            return
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)
+
+
+#: prctl(2)'s option number (linux/prctl.h).
+_PR_SET_PDEATHSIG = 1
+
+
+def _pool(n: int) -> ProcessPoolExecutor:
+    """A pool of ``n`` forked workers that end with this process (:func:`die_with_parent`)."""
+    return ProcessPoolExecutor(
+        max_workers=n,
+        mp_context=mp.get_context("fork"),
+        initializer=die_with_parent,
+        initargs=(os.getpid(),),
+    )
+
+
 @contextmanager
 def shared_pool(executor: ExecutorLike, n_items: int) -> Iterator[ExecutorLike]:
     """One pool for several :func:`map_unordered` / :func:`map_ordered` calls in a row.
@@ -58,27 +94,33 @@ def shared_pool(executor: ExecutorLike, n_items: int) -> Iterator[ExecutorLike]:
         yield executor
         return
     n = worker_count(executor, n_items)
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork")) as pool:
+    with _pool(n) as pool:
         yield pool
 
 
 def map_unordered(
     fn: Callable[[T], R],
-    items: Sequence[T],
+    items: Sequence[T] | Iterable[T],
     executor: ExecutorLike = None,
     return_exceptions: bool = False,
+    n_items: int | None = None,
 ) -> Iterator[tuple[int, Any]]:
     """Yield ``(index, fn(items[index]))`` as each call finishes (serial calls: in order).
 
-    An exception raised by ``fn`` (or by the executor for it: a lost worker) is raised here,
-    when its result is reached; with ``return_exceptions`` it is yielded in place of the result.
+    ``items`` may be an iterator (then ``n_items`` says how many it yields): the items are
+    taken from it as workers free up, at most :data:`IN_FLIGHT_PER_WORKER` per worker ahead,
+    so a long list of jobs is never made at once. An exception raised by ``fn`` (or by the
+    executor for it: a lost worker) is raised here, when its result is reached; with
+    ``return_exceptions`` it is yielded in place of the result.
     """
-    if not items:
+    if n_items is None:
+        n_items = len(items)  # type: ignore[arg-type]
+    if not n_items:
         return
     if isinstance(executor, Executor):
-        yield from _submit(executor, fn, items, return_exceptions)
+        yield from _submit(executor, fn, items, return_exceptions, IN_FLIGHT_EXECUTOR)
         return
-    n = worker_count(executor, len(items))
+    n = worker_count(executor, n_items)
     if n <= 1:
         for i, item in enumerate(items):
             try:
@@ -89,8 +131,14 @@ def map_unordered(
                 value = exc
             yield i, value
         return
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork")) as pool:
-        yield from _submit(pool, fn, items, return_exceptions)
+    with _pool(n) as pool:
+        yield from _submit(pool, fn, items, return_exceptions, IN_FLIGHT_PER_WORKER * n)
+
+
+#: Jobs handed to the executor ahead of their turn: per local worker, and in all for an
+#: executor whose size is not known here (a Dask cluster's).
+IN_FLIGHT_PER_WORKER = 4
+IN_FLIGHT_EXECUTOR = 256
 
 
 def map_ordered(fn: Callable[[T], R], items: Sequence[T], executor: ExecutorLike = None) -> list[R]:
@@ -102,14 +150,28 @@ def map_ordered(fn: Callable[[T], R], items: Sequence[T], executor: ExecutorLike
 
 
 def _submit(
-    pool: Executor, fn: Callable[[T], R], items: Sequence[T], return_exceptions: bool = False
+    pool: Executor,
+    fn: Callable[[T], R],
+    items: Iterable[T],
+    return_exceptions: bool = False,
+    window: int = IN_FLIGHT_EXECUTOR,
 ) -> Iterator[tuple[int, Any]]:
-    pending = {pool.submit(fn, item): i for i, item in enumerate(items)}
+    source = enumerate(items)
+    pending: dict[Future, int] = {}
+
+    def top_up() -> None:
+        for i, item in itertools.islice(source, max(0, window - len(pending))):
+            pending[pool.submit(fn, item)] = i
+
     try:
-        for fut in as_completed(list(pending)):
+        top_up()
+        while pending:
+            fut = next(as_completed(list(pending)))
             i = pending.pop(fut)  # a result once handed over is not held here any longer
             exc = _exception(fut) if return_exceptions else None
-            yield i, exc if exc is not None else fut.result()
+            value = exc if exc is not None else fut.result()
+            top_up()
+            yield i, value
     finally:  # stopped early: the calls not yet started never start
         for fut in pending:
             fut.cancel()
@@ -129,19 +191,24 @@ WORKER_WAIT_S = 60.0
 
 
 @contextmanager
-def open_executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+def open_executor(
+    workers: int | None = None, scheduler: str | None = None, n_items: int | None = None
+) -> Iterator[Any]:
     """The executor for ``workers`` and ``scheduler``, closed on leaving the block.
 
     Parameters
     ----------
     workers : int or None
-        Local worker processes (None: the CPU count). With ``scheduler="local"``: the
-        ``LocalCluster``'s worker processes. Not used with a scheduler address.
+        Local worker processes (None: the CPU count), at most ``n_items``. With
+        ``scheduler="local"``: the ``LocalCluster``'s worker processes (at most ``n_items``
+        too). Not used with a scheduler address.
     scheduler : str or None
         None: local processes (``concurrent.futures``); ``"local"``: a Dask ``LocalCluster``
         started here, one thread per worker process; an address (``tcp://HOST:PORT``): an
         existing Dask cluster, whose workers the user started (``dask worker ADDRESS
         --nthreads 1``).
+    n_items : int or None
+        The number of jobs (caps the local workers).
 
     Yields
     ------
@@ -151,41 +218,112 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
     Raises
     ------
     ValueError
-        One line: a malformed address, a scheduler that does not answer, no worker.
+        One line naming ``--scheduler``: a malformed address, a scheduler that does not answer
+        within :data:`CONNECT_TIMEOUT_S` (nothing listening, an unroutable address, a server
+        that is not a Dask scheduler), no worker.
     """
     if scheduler is None:
-        yield workers
+        yield workers if n_items is None else worker_count(workers, n_items)
         return
-    if scheduler != "local" and "://" not in scheduler:
-        raise ValueError(
-            f"scheduler: must be 'local' or an address such as tcp://HOST:8786, got {scheduler!r}"
-        )
+    if scheduler != "local":
+        check_address(scheduler)
     from distributed import Client, LocalCluster
 
     if scheduler == "local":
         n = workers if workers is not None else (os.cpu_count() or 1)
+        n = max(1, min(n, n_items)) if n_items is not None else n
         with (
             LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,  # a Ctrl-C prints one line, not the workers'
             ) as cluster,
             Client(cluster) as client,
         ):
+            client.run(_quiet_worker, os.getpid())
             yield client.get_executor(pure=False)
         return
+    probe(scheduler)
     try:
         client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
-    except (OSError, TimeoutError) as exc:
-        raise ValueError(f"scheduler: cannot connect to {scheduler} ({exc})") from None
+    except Exception as exc:  # any failure to connect: one line naming the option
+        raise ValueError(
+            f"--scheduler: cannot connect to {scheduler} ({' '.join(str(exc).split())})"
+        ) from None
     with client:
         try:
             client.wait_for_workers(1, timeout=WORKER_WAIT_S)
         except (OSError, TimeoutError):
             raise ValueError(
-                f"scheduler: no worker joined {scheduler} within {WORKER_WAIT_S:g} s "
+                f"--scheduler: no worker joined {scheduler} within {WORKER_WAIT_S:g} s "
                 f"(start one with: dask worker {scheduler} --nthreads 1)"
             ) from None
         _warn_threads(client.scheduler_info().get("workers", {}))
         yield client.get_executor(pure=False)
+
+
+def _quiet_worker(parent: int) -> None:
+    """In each LocalCluster worker: end with the sweep's process, leave Ctrl-C to it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
+    del parent
+
+
+def check_address(address: str) -> tuple[str, str, int | None]:
+    """``(scheme, host, port)`` of a scheduler address, or a one-line ValueError naming
+    ``--scheduler``: ``local``, or ``tcp://HOST:PORT`` (also ``tls://``), the port an integer
+    1 .. 65535."""
+    scheme, sep, rest = address.partition("://")
+    if not sep or scheme not in SCHEMES or not rest:
+        raise ValueError(
+            f"--scheduler: must be 'local' or an address such as tcp://HOST:8786, "
+            f"got {address!r}"
+        )
+    host, colon, port_text = rest.rpartition(":")
+    if not colon:
+        host, port_text = rest, ""
+    host = host.removeprefix("[").removesuffix("]")
+    if not host or any(c in host for c in "/ ?#@"):
+        raise ValueError(f"--scheduler: no host name in {address!r} (tcp://HOST:PORT)")
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise ValueError(
+            f"--scheduler: the port of {address!r} must be an integer 1 .. 65535 "
+            f"(tcp://HOST:PORT), got {port_text!r}"
+        )
+    return scheme, host, int(port_text)
+
+
+#: Address schemes of Dask's comms that a sweep may use.
+SCHEMES = ("tcp", "tls")
+
+
+def probe(address: str, timeout: float | None = None) -> None:
+    """Check, within ``timeout`` (:data:`CONNECT_TIMEOUT_S`), that a Dask scheduler answers at
+    ``address``: a scheduler sends its handshake as soon as it accepts a connection, so a
+    server that accepts and says nothing (an HTTP server, a stuck process) is refused too.
+    A ``tls://`` address is left to Dask (its server speaks only after the TLS hello)."""
+    scheme, host, port = check_address(address)
+    if scheme != "tcp":
+        return
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            first = sock.recv(1)
+    except TimeoutError:
+        raise ValueError(
+            f"--scheduler: no Dask scheduler answered at {address} within {timeout:g} s"
+        ) from None
+    except OSError as exc:
+        from feeddrive_mj.checks import os_error_words
+
+        raise ValueError(
+            f"--scheduler: cannot connect to {address} ({os_error_words(exc)})"
+        ) from None
+    if not first:
+        raise ValueError(f"--scheduler: {address} closed the connection; not a Dask scheduler")
 
 
 def _warn_threads(workers: dict[str, dict[str, Any]]) -> None:

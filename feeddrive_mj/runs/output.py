@@ -1,12 +1,15 @@
-"""A run's output folder: complete and from one run, or absent (docs/reliability.md).
+"""Output folders: complete and from one run of one command, or absent (docs/reliability.md).
 
-:func:`check_target` validates ``--out`` before anything runs (an empty path, a file, a folder
-that is not empty, a parent that cannot be written: one line naming ``--out``).
-:func:`staged_folder` builds the folder under a hidden temporary sibling name
-(``.NAME.XXXXXXXX.part``) and renames it into place when it is complete: rename(2) creates the
-folder, or replaces an empty one, in one step. A folder that is not empty is replaced only when
-asked (``replace=True``) and only if it holds nothing but a run's files (:data:`RUN_FILES`):
-the old folder is moved aside, the new one moved in, the old one deleted. On any failure or
+The one writer of every command's folder (``run``, ``modes``, ``design``, ``reproduce``; a
+sweep's folder, which fills as its runs finish, is checked here too). :func:`check_target`
+validates ``--out`` before anything runs (an empty path, a file, a folder that is not empty, a
+parent that cannot be written: one line naming ``--out``). :func:`staged_folder` builds the
+folder under a hidden temporary sibling name (``.NAME.XXXXXXXX.part``) and renames it into
+place when it is complete: rename(2) creates the folder, or replaces an empty one, in one step.
+A folder that is not empty is replaced only when asked (``replace=True``) and only if it holds
+nothing but what the same command writes (its ``files`` patterns: :data:`RUN_FILES` for a run,
+:data:`MODES_FILES`, :data:`DESIGN_FILES`, :data:`REPRODUCE_FILES`, :data:`SWEEP_FILES`): the
+old folder is moved aside, the new one moved in, the old one deleted. On any failure or
 interrupt the temporary folder is removed and the target is left as it was.
 """
 
@@ -35,6 +38,28 @@ RUN_FILES = (
     "response.png",
     ".*.part*",
 )
+#: What the other commands' folders hold (and the temporary names of their writers).
+MODES_FILES = ("modes.csv", "modes.json", "frf.csv", "*.png", ".*.part*")
+DESIGN_FILES = ("*.toml", "design.json", "design.md", "timing.json", "figures", ".*.part*")
+REPRODUCE_FILES = (
+    "report.md",
+    "report.json",
+    "timing.json",
+    "figures",
+    "runs",
+    "videos",
+    ".*.part*",
+)
+SWEEP_FILES = (
+    "sweep.json",
+    "results.parquet",
+    "results.csv",
+    "fits.json",
+    "parts",
+    "runs",
+    "sweep*.png",
+    ".*.part*",
+)
 #: Room left in a file name for the temporary prefix and suffix (NAME_MAX is 255 bytes).
 _NAME_MAX = 255 - 24
 
@@ -43,12 +68,14 @@ class OutputError(RuntimeError):
     """The output folder could not be put in place after the run (one line naming it)."""
 
 
-def is_run_file(name: str) -> bool:
-    """Whether a folder entry is one a run writes (:data:`RUN_FILES`)."""
-    return any(fnmatch.fnmatchcase(name, pattern) for pattern in RUN_FILES)
+def is_run_file(name: str, files: tuple[str, ...] = RUN_FILES) -> bool:
+    """Whether a folder entry is one a command writes (its ``files``: :data:`RUN_FILES`)."""
+    return any(fnmatch.fnmatchcase(name, pattern) for pattern in files)
 
 
-def check_target(out: str | os.PathLike[str], replace: bool = False) -> Path:
+def check_target(
+    out: str | os.PathLike[str], replace: bool = False, files: tuple[str, ...] = RUN_FILES
+) -> Path:
     """The absolute output folder, validated before a run; nothing is created or changed.
 
     Raises
@@ -71,12 +98,12 @@ def check_target(out: str | os.PathLike[str], replace: bool = False) -> Path:
     if target.is_symlink():
         raise ScenarioError(f"--out: {raw} is a symbolic link; give the folder itself")
     if target.exists():
-        _check_existing(target, raw, replace)
+        _check_existing(target, raw, replace, files)
     _check_parent(target, raw)
     return target
 
 
-def _check_existing(target: Path, raw: str, replace: bool) -> None:
+def _check_existing(target: Path, raw: str, replace: bool, files: tuple[str, ...]) -> None:
     if not target.is_dir():
         raise ScenarioError(f"--out: {raw} is a file, not a folder")
     try:
@@ -90,11 +117,11 @@ def _check_existing(target: Path, raw: str, replace: bool) -> None:
             f"--out: {raw} is not empty ({len(entries)} entries, e.g. {entries[0]}); give "
             "--replace (replace=True in Python) to replace it whole, or a new folder"
         )
-    foreign = [e for e in entries if not is_run_file(e)]
+    foreign = [e for e in entries if not is_run_file(e, files)]
     if foreign:
         raise ScenarioError(
-            f"--out: {raw} holds {foreign[0]}, which no run writes; --replace replaces only "
-            "the folder of an earlier run"
+            f"--out: {raw} holds {foreign[0]}, which this command does not write; --replace "
+            "replaces only the folder of an earlier run of the same command"
         )
 
 
@@ -123,7 +150,7 @@ def _dir_mode() -> int:
 
 @contextlib.contextmanager
 def staged_folder(
-    out: str | os.PathLike[str], replace: bool = False
+    out: str | os.PathLike[str], replace: bool = False, files: tuple[str, ...] = RUN_FILES
 ) -> Iterator[tuple[Path, Path]]:
     """Yield ``(temporary, target)``: write into ``temporary``; on success it becomes ``target``.
 
@@ -134,7 +161,7 @@ def staged_folder(
     OutputError
         The target was filled by another run meanwhile (and ``replace`` was not given).
     """
-    target = check_target(out, replace)
+    target = check_target(out, replace, files)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
@@ -144,13 +171,13 @@ def staged_folder(
         yield tmp, target
         interrupts.raise_if_pending()
         os.chmod(tmp, _dir_mode())
-        _commit(tmp, target, replace)
+        _commit(tmp, target, replace, files)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-def _commit(tmp: Path, target: Path, replace: bool) -> None:
+def _commit(tmp: Path, target: Path, replace: bool, files: tuple[str, ...]) -> None:
     """Rename ``tmp`` to ``target``: in one step onto nothing or an empty folder, else (with
     ``replace``) by moving the earlier run's folder aside first."""
     try:
@@ -163,7 +190,7 @@ def _commit(tmp: Path, target: Path, replace: bool) -> None:
                 if exc.errno in (errno.EEXIST, errno.ENOTEMPTY)
                 else f"--out: cannot move the run into {target} ({os_error_words(exc)})"
             ) from None
-    foreign = [p.name for p in target.iterdir() if not is_run_file(p.name)]
+    foreign = [p.name for p in target.iterdir() if not is_run_file(p.name, files)]
     if foreign:
         raise OutputError(f"--out: {target} now holds {foreign[0]}; not replaced")
     aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))

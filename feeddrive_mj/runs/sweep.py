@@ -9,13 +9,22 @@ the end, or on Ctrl-C (the runs in flight are lost, every finished row is kept).
 fails is an ``error`` row; the sweep goes on. The task function runs in the workers and returns
 plain data only: the process driving the sweep writes every file, so the workers need no
 shared disk.
+
+Each point goes the way of ``feeddrive run``: its scenario resolved
+(:func:`feeddrive_mj.engines.resolve`), checked against a run's budget before anything runs
+(:func:`plan_sweep`, which also sums the points' estimates and refuses a sweep beyond
+:data:`feeddrive_mj.runs.budget.STUDY_BUDGET`), and its result checked after the run
+(:func:`feeddrive_mj.runs.checks.check_result`): a point that ``run`` would fail is an error row
+with run's one-line message.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import time
-from collections.abc import Sequence
+from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -23,12 +32,16 @@ from typing import Any
 
 from tqdm import tqdm
 
+from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.powerlaw import fit_power_law
 from feeddrive_mj.analysis.rows import metric_columns, rows
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.inputs.sweep import Sweep
+from feeddrive_mj.inputs.sweep import Sweep, describe
 from feeddrive_mj.provenance import atomic_write_text, provenance
 from feeddrive_mj.results import Response
+from feeddrive_mj.runs import budget as budget_mod
+from feeddrive_mj.runs.checks import check_result
 from feeddrive_mj.runs.executor import map_unordered, open_executor
 from feeddrive_mj.runs.jobs import Job
 from feeddrive_mj.runs.result import RunResult
@@ -62,20 +75,34 @@ def one_line(exc: BaseException) -> str:
 
 
 def run_point(task: PointTask) -> PointOutcome:
-    """Run one point on each engine in this process; a failing engine gives an error row."""
-    sc = task.scenario
+    """Run one point on each engine in this process as ``feeddrive run`` would: the scenario
+    resolved, each engine's run, then the checks of a finished run; a failing engine, or a
+    check the point breaks, gives error rows with the one-line error."""
     responses: dict[str, Response] = {}
     status: dict[str, dict[str, Any]] = {}
-    timings: dict[str, float] = {}
+    timings: dict[str, float] = {e: 0.0 for e in task.engines}
+    try:
+        sc = engine_registry.resolve(task.scenario)
+    except Exception as exc:  # the point cannot be run at all: every engine's row says why
+        failed = {"status": STATUS_ERROR, "message": one_line(exc)}
+        rows_ = [{"engine": e, **failed, "wall_time_s": 0.0} for e in task.engines]
+        return PointOutcome(task.run_id, rows_, None, timings)
     for engine in task.engines:
         t0 = time.perf_counter()
         try:
             out, timings[engine] = Job(sc, engine)()
             responses[engine] = Response.from_engine(engine, out, sc.units)
+            check_result(RunResult(sc, {engine: responses[engine]}, {}))
             status[engine] = {"status": STATUS_OK, "message": ""}
         except Exception as exc:  # the run's own failure: recorded, the sweep goes on
-            timings[engine] = time.perf_counter() - t0
+            timings[engine] = timings.get(engine) or time.perf_counter() - t0
             status[engine] = {"status": STATUS_ERROR, "message": one_line(exc)}
+    ok = {e: r for e, r in responses.items() if status[e]["status"] == STATUS_OK}
+    try:  # the checks between engines (MuJoCo against the corrected reference)
+        check_result(RunResult(sc, ok, {}))
+    except Exception as exc:
+        for e in ok:
+            status[e] = {"status": STATUS_ERROR, "message": one_line(exc)}
     try:
         metrics = rows(sc, responses)
     except Exception as exc:  # a metric that cannot be taken fails the engines it needs
@@ -88,6 +115,55 @@ def run_point(task: PointTask) -> PointOutcome:
     ]
     kept = responses if task.keep_histories else None
     return PointOutcome(task.run_id, out_rows, kept, timings)
+
+
+def plan_sweep(
+    sweep: Sweep, indices: Sequence[int], engines: Sequence[str], factor: float = 1.0
+) -> budget_mod.Total:
+    """The summed estimate of running the points ``indices`` on ``engines``, each point
+    resolved and checked against a run's budget, the sum against the study's budget.
+
+    Raises
+    ------
+    ScenarioError
+        One line: a point beyond a run's budget (naming the point and the key), or the sweep
+        beyond :data:`~feeddrive_mj.runs.budget.STUDY_BUDGET` times ``factor`` (as soon as the
+        points counted so far exceed it).
+    """
+    total = budget_mod.Total()
+    for i in indices:
+        try:
+            sc = engine_registry.resolve(sweep.points[i].scenario)
+            est = budget_mod.check(sc, engines, factor)
+        except ScenarioError as exc:
+            msg = str(exc)
+            if not msg.startswith("point "):
+                msg = f"{describe(i, sweep.points.values(i))}: {msg}"
+            msg = f"{sweep.source}: {msg}"
+            raise ScenarioError(msg) from None
+        total.add(est)
+        if total.ratio(factor) > 1.0:
+            budget_mod.check_total(total, "sweep", factor, of=len(indices))
+    return total
+
+
+def causes(table: Any) -> dict[str, int]:
+    """The error rows counted by cause: the message with its numbers left out, first seen
+    first."""
+    data = table.to_pydict()
+    found = [
+        cause(m) for s, m in zip(data["status"], data["message"], strict=True) if s == STATUS_ERROR
+    ]
+    return dict(Counter(found).most_common())
+
+
+def cause(message: str | None) -> str:
+    """An error message without its numbers (``point 4`` and ``NRMSE 6.1e-3`` alike)."""
+    text = _NUMBER.sub("#", message or "no message")
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 def lost_rows(engines: Sequence[str], exc: BaseException) -> list[dict[str, Any]]:
@@ -110,6 +186,10 @@ class SweepReport:
         Points finished before (found in the folder).
     errors : int
         Rows with status ``error`` in the results table.
+    causes : dict
+        The error rows by cause (:func:`cause`): count.
+    estimate : Total
+        The summed estimate of the points run by this call.
     interrupted : bool
         Stopped by Ctrl-C (the results hold every finished row).
     fits : dict
@@ -123,6 +203,8 @@ class SweepReport:
     ran: int = 0
     skipped: int = 0
     errors: int = 0
+    causes: dict[str, int] = field(default_factory=dict)
+    estimate: budget_mod.Total = field(default_factory=budget_mod.Total)
     interrupted: bool = False
     fits: dict[str, dict[str, Any]] = field(default_factory=dict)
     written: list[Path] = field(default_factory=list)
@@ -137,6 +219,10 @@ def run_sweep(
     keep_histories: bool = False,
     progress: bool = True,
     figures: bool = True,
+    *,
+    budget: float = 1.0,
+    replace: bool = False,
+    announce: Callable[[str], None] | None = None,
 ) -> SweepReport:
     """Run a sweep into ``out_dir``, skipping the points finished there before.
 
@@ -145,7 +231,9 @@ def run_sweep(
     sweep : Sweep
         From :func:`feeddrive_mj.inputs.sweep.load_sweep` (every point validated).
     out_dir : path
-        The output folder (created; reused on a rerun).
+        The output folder: new or empty, or the folder of the same sweep (same base scenario
+        and engines: its finished points are skipped); anything else is refused unless
+        ``replace`` (then a sweep's folder is replaced whole).
     engines : registry names, e.g. ``["reference:corrected"]``
     workers, scheduler
         Where the runs go (:func:`feeddrive_mj.runs.executor.open_executor`).
@@ -155,30 +243,54 @@ def run_sweep(
         A progress bar on stderr (count, rate, time left).
     figures : bool
         Draw the sweep's figures at the end (:mod:`feeddrive_mj.viz.sweep`).
+    budget : float
+        Factor on a run's budget and on the study's (:mod:`feeddrive_mj.runs.budget`).
+    announce : callable, optional
+        Called with one line: the estimate, before anything runs.
+
+    Raises
+    ------
+    ScenarioError
+        Before anything runs: an unusable ``out_dir``, a point beyond a run's budget, the
+        sweep beyond the study's budget.
     """
     engines = tuple(engines)
-    store = SweepStore(out_dir, engines)
-    report = SweepReport(Path(out_dir), len(sweep.points), len(engines))
-    ids = [p.run_id for p in sweep.points]
-    done = store.finished(ids, histories=keep_histories)
-    todo = [PointTask(p.run_id, p.scenario, engines, keep_histories) for p in sweep.points]
-    todo = [t for t in todo if t.run_id not in done]
-    report.skipped = len(sweep.points) - len(todo)
     meta = _metadata(sweep, engines)
+    store = SweepStore(out_dir, engines)
+    fresh = store.check_folder(meta["identity"], replace)
+    report = SweepReport(Path(out_dir), len(sweep.points), len(engines))
+    ids = sweep.points.run_ids()
+    done = set() if fresh else store.finished(ids, histories=keep_histories)
+    todo = [i for i, rid in enumerate(ids) if rid not in done]
+    report.skipped = len(ids) - len(todo)
+    report.estimate = plan_sweep(sweep, todo, engines, budget)
+    if announce is not None:
+        announce(
+            f"sweep: {len(todo)} of {len(ids)} points to run on {len(engines)} engines: "
+            f"{report.estimate.text()}"
+        )
+
+    def tasks() -> Iterator[PointTask]:  # made as the workers free up
+        for i in todo:
+            yield PointTask(ids[i], sweep.points[i].scenario, engines, keep_histories)
+
     lost: dict[str, list[dict[str, Any]]] = {}
     bar = None
     try:
-        with open_executor(workers, scheduler) as executor:  # a bad scheduler stops here
+        with open_executor(workers, scheduler, n_items=len(todo)) as executor:
+            store.open(replace=fresh and replace)
             report.written.append(
                 atomic_write_text(store.root / "sweep.json", json.dumps(meta, indent=2) + "\n")
             )
             bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress)
-            outcomes = map_unordered(run_point, todo, executor, return_exceptions=True)
+            outcomes = map_unordered(
+                run_point, tasks(), executor, return_exceptions=True, n_items=len(todo)
+            )
             for i, outcome in outcomes:
                 if isinstance(outcome, BaseException):
-                    lost[todo[i].run_id] = lost_rows(engines, outcome)
+                    lost[ids[todo[i]]] = lost_rows(engines, outcome)
                 else:
-                    _record(store, outcome, todo[i].scenario)
+                    _record(store, outcome, sweep.points[todo[i]].scenario)
                 report.ran += 1
                 bar.update()
     except KeyboardInterrupt:
@@ -192,9 +304,23 @@ def run_sweep(
             bar.close()
     if bar is None:  # interrupted before the executor was up: nothing ran, nothing written
         return report
+    return _finish(store, sweep, engines, lost, meta, report, figures)
+
+
+def _finish(
+    store: SweepStore,
+    sweep: Sweep,
+    engines: tuple[str, ...],
+    lost: dict[str, list[dict[str, Any]]],
+    meta: dict[str, Any],
+    report: SweepReport,
+    figures: bool,
+) -> SweepReport:
+    """Merge the table, count the errors by cause, fit and draw."""
     table = store.merge(sweep, lost, metadata=meta)
     report.written += [store.root / "results.parquet", store.root / "results.csv"]
     report.errors = table.column("status").to_pylist().count(STATUS_ERROR)
+    report.causes = causes(table)
     if len(sweep.axes) == 1 and not report.interrupted:
         report.fits = fits(table, sweep.axes[0], engines)
         text = json.dumps({"axis": sweep.axes[0], "fits": report.fits}, indent=2) + "\n"
@@ -245,6 +371,10 @@ def _metadata(sweep: Sweep, engines: Sequence[str]) -> dict[str, Any]:
         "n_points": len(sweep.points),
         "engines": list(engines),
         "base": sweep.base,
+        # a value for one key of an exclusive pair replaces the base's other key
+        "replaced": [{"key": k, "replaces": other} for k, other in sweep.replaced],
+        # what a resumed sweep must share with the folder's (docs/sweep.md)
+        "identity": {"base": sweep.base, "engines": list(engines)},
         "provenance": provenance(),
         "sweep_packages": {name: _version(name) for name in ("pyarrow", "dask", "distributed")},
     }

@@ -20,6 +20,7 @@ the same sweep).
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,8 +30,10 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from feeddrive_mj.analysis.rows import metric_columns
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.sweep import Sweep
 from feeddrive_mj.provenance import atomic_write_bytes
+from feeddrive_mj.runs.output import SWEEP_FILES, check_target
 
 STATUS_OK = "ok"
 STATUS_ERROR = "error"
@@ -48,7 +51,7 @@ def part_schema(engines: Sequence[str]) -> pa.Schema:
 
 def results_schema(sweep: Sweep, engines: Sequence[str]) -> pa.Schema:
     """The schema of results.parquet: point, the part's columns and the swept values."""
-    first = dict(sweep.points[0].values) if sweep.points else {}
+    first = dict(sweep.points.values(0)) if len(sweep.points) else {}
     swept = [
         (k, pa.string() if isinstance(first.get(k), str) else pa.float64()) for k in sweep.axes
     ]
@@ -64,6 +67,40 @@ class SweepStore:
         self.engines = tuple(engines)
         self.parts = self.root / "parts"
         self.schema = part_schema(self.engines)
+
+    def check_folder(self, identity: Mapping[str, Any], replace: bool = False) -> bool:
+        """Check the folder before anything runs (nothing is written); True for a new sweep,
+        False to resume the same sweep (:func:`same_sweep`).
+
+        A folder that is new or empty takes a new sweep; one whose ``sweep.json`` records the
+        same identity (base scenario and engines) is resumed; anything else (another sweep,
+        a run's folder, other files) is refused unless ``replace``. With ``replace``, a
+        sweep's folder (nothing but :data:`feeddrive_mj.runs.output.SWEEP_FILES`) is replaced
+        whole, the same sweep's too.
+
+        Raises
+        ------
+        ScenarioError
+            One line naming ``--out``.
+        """
+        target = check_target(self.root, replace=True, files=SWEEP_FILES)  # a path one can use
+        if replace or not target.is_dir() or not any(target.iterdir()):
+            return True
+        if same_sweep(target, identity):
+            return False
+        what = "another sweep" if (target / "sweep.json").is_file() else "no sweep of this kind"
+        raise ScenarioError(
+            f"--out: {self.root} holds {what} (a sweep resumes only into the folder of the "
+            "same sweep: the same base scenario and engines); give a new folder, or --replace "
+            "(replace=True) to replace a sweep's folder whole"
+        )
+
+    def open(self, replace: bool = False) -> None:
+        """Create the folder (with ``replace``: an earlier sweep's folder removed first)."""
+        if replace and self.root.is_dir():
+            check_target(self.root, replace=True, files=SWEEP_FILES)
+            shutil.rmtree(self.root)
+        self.root.mkdir(parents=True, exist_ok=True)
 
     def part_path(self, run_id: str) -> Path:
         """Where the part file of a run lives."""
@@ -122,13 +159,14 @@ class SweepStore:
         metadata : mapping, optional
             JSON-serialisable facts stored in results.parquet's schema metadata.
         """
-        ids = [p.run_id for p in sweep.points]
+        ids = sweep.points.run_ids()
         found = {**(extra or {}), **self.read_parts(ids)}
         order = {e: i for i, e in enumerate(self.engines)}
         rows = []
-        for p in sweep.points:
-            for r in sorted(found.get(p.run_id, []), key=lambda r: order.get(r["engine"], 0)):
-                rows.append({**r, "point": p.index, "run_id": p.run_id, **dict(p.values)})
+        for i, rid in enumerate(ids):
+            values = dict(sweep.points.values(i))
+            for r in sorted(found.get(rid, []), key=lambda r: order.get(r["engine"], 0)):
+                rows.append({**r, "point": i, "run_id": rid, **values})
         schema = results_schema(sweep, self.engines)
         if metadata:
             schema = schema.with_metadata({"feeddrive": json.dumps(metadata, sort_keys=True)})
@@ -149,3 +187,16 @@ def _parquet_bytes(table: pa.Table) -> bytes:
 def read_results(out_dir: str | Path) -> pa.Table:
     """results.parquet of a sweep folder."""
     return pq.read_table(Path(out_dir) / "results.parquet")
+
+
+def same_sweep(folder: Path, identity: Mapping[str, Any]) -> bool:
+    """Whether ``folder/sweep.json`` records ``identity`` (read back as JSON, so numbers and
+    lists compare as written)."""
+    path = folder / "sweep.json"
+    if not path.is_file():
+        return False
+    try:
+        found = json.loads(path.read_text(encoding="utf-8")).get("identity")
+    except (OSError, ValueError, AttributeError):
+        return False
+    return found == json.loads(json.dumps(identity))
