@@ -288,7 +288,7 @@ def test_bad_scheduler_options_are_one_line_and_write_nothing(tmp_path: Path, ca
     assert main([*base, "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
-        "feeddrive: error: scheduler: must be 'local' or an address such as tcp://HOST:8786, "
+        "feeddrive: error: --scheduler: must be 'local' or an address such as tcp://HOST:8786, "
         "got 'nowhere'",
         "feeddrive: error: --workers: not used with --scheduler ADDRESS (the cluster has its own)",
     ]
@@ -303,5 +303,65 @@ def test_unreachable_scheduler_is_one_line(tmp_path: Path, capsys, monkeypatch) 
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert err[0].startswith("feeddrive: error: scheduler: cannot connect to tcp://127.0.0.1:1")
+    assert err[0].startswith("feeddrive: error: --scheduler: cannot connect to tcp://127.0.0.1:1")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_scheduler_that_accepts_and_says_nothing_is_one_line(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    # a local server that accepts the connection and never answers (as an HTTP server does
+    # until it gets a request): the probe's 1 s wait ends it, naming --scheduler
+    import socket
+    import threading
+
+    monkeypatch.setattr(executor_module, "CONNECT_TIMEOUT_S", 1.0)
+    server = socket.create_server(("127.0.0.1", 0))
+    held: list[socket.socket] = []
+    stop = threading.Event()
+
+    def accept() -> None:
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                held.append(server.accept()[0])
+            except TimeoutError:
+                continue
+
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
+    try:
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+        path = write(tmp_path, GRID)
+        args = ["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler", address]
+        assert main(args) == 2
+    finally:
+        stop.set()
+        thread.join(5)
+        server.close()
+        for conn in held:
+            conn.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"feeddrive: error: --scheduler: no Dask scheduler answered at {address} within 1 s"
+    ]
+    assert held, "the server saw the connection"
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("address", "words"),
+    [
+        ("tcp://host:notaport", "the port of 'tcp://host:notaport' must be an integer"),
+        ("tcp://:8786", "no host name"),
+        ("http://127.0.0.1:80", "must be 'local' or an address"),
+        ("tcp://127.0.0.1:99999", "must be an integer 1 .. 65535"),
+    ],
+)
+def test_malformed_scheduler_addresses_name_the_option(
+    tmp_path: Path, capsys, address: str, words: str
+) -> None:
+    path = write(tmp_path, GRID)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler", address]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("feeddrive: error: --scheduler: ") and words in err[0]

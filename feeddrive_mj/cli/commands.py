@@ -151,13 +151,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
     from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
-    from feeddrive_mj.runs.executor import check_address
+    from feeddrive_mj.runs.executor import check_address, probe
     from feeddrive_mj.runs.sweep import run_sweep
 
     if args.scheduler not in (None, "local"):
         check_address(args.scheduler)
         if args.workers is not None:
             raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
+        probe(args.scheduler)  # an address that does not answer fails before anything else
     names = engine_registry.expand(args.engine, args.reference_variant)
     sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
     report = run_sweep(
