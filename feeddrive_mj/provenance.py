@@ -89,6 +89,25 @@ def provenance(scenario: _Parameters | None = None) -> dict[str, Any]:
     return out
 
 
+def json_ready(obj: Any) -> Any:
+    """``obj`` as strict JSON can hold it: numpy scalars to Python numbers, tuples to lists,
+    a non-finite float (an undamped mode's infinite peak, an unbounded jerk) to None (null)."""
+    import math
+
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_ready(v) for v in obj]
+    if hasattr(obj, "item") and callable(obj.item) and not isinstance(obj, str | bytes):
+        try:
+            obj = obj.item()
+        except (TypeError, ValueError):
+            return obj
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
 def _umask_mode() -> int:
     """The mode a plain ``open()`` would give a new file (0666 less the umask)."""
     mask = os.umask(0)

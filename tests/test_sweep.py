@@ -364,4 +364,6 @@ def test_malformed_scheduler_addresses_name_the_option(
     path = write(tmp_path, GRID)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler", address]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("feeddrive: error: --scheduler: ") and words in err[0]
+    assert (
+        len(err) == 1 and err[0].startswith("feeddrive: error: --scheduler: ") and words in err[0]
+    )

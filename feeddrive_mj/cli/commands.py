@@ -64,6 +64,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     report = reproduce(
         args.out,
+        replace=args.replace,
         video=args.video,
         jobs=args.jobs,
         sensitivity=not args.no_sensitivity,
@@ -121,13 +122,22 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
 
 def cmd_modes(args: argparse.Namespace) -> int:
     """``feeddrive modes``; returns the exit status."""
-    from feeddrive_mj.runs.modes import engine_names, map_positions, modes_map, summary_lines
+    from feeddrive_mj.runs.modes import (
+        check_map_cost,
+        engine_names,
+        map_positions,
+        modes_map,
+        summary_lines,
+    )
+    from feeddrive_mj.runs.output import MODES_FILES, check_target
 
     scenario = _scenario(args)
-    positions = map_positions(scenario, at=args.at, count=args.positions)
+    check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
     engines = engine_names(args.engine, args.reference_variant)
+    check_map_cost(args.positions, args.at, engines, args.budget)
+    positions = map_positions(scenario, at=args.at, count=args.positions)
     result = modes_map(scenario, positions, engines)
-    written = result.write(args.out)
+    written = result.write(args.out, replace=args.replace)
     print("\n".join(summary_lines(result)))
     print(f"wrote {', '.join(sorted(written))} to {args.out}")
     return 0
@@ -157,7 +167,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.scheduler not in (None, "local"):
         check_address(args.scheduler)
         if args.workers is not None:
-            raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
+            raise ValueError(
+                "--workers: not used with --scheduler ADDRESS (the cluster has its own)"
+            )
         probe(args.scheduler)  # an address that does not answer fails before anything else
     names = engine_registry.expand(args.engine, args.reference_variant)
     sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
@@ -213,12 +225,22 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
 
 def cmd_design(args: argparse.Namespace) -> int:
     """``feeddrive design``; returns the exit status."""
+    from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
 
-    settings = Settings(optimize_band=args.optimize_band, robustness=not args.no_robustness)
+    if args.optimize_band is not None and not args.optimize:
+        raise ScenarioError("--optimize-band: only with --optimize (it sets the optimizer's band)")
+    settings = Settings(optimize_band=args.optimize_band or 0.0, robustness=not args.no_robustness)
     written = design(
-        _scenario(args), args.out, args.engine, settings, args.optimize, jobs=args.jobs
+        _scenario(args),
+        args.out,
+        args.engine,
+        settings,
+        args.optimize,
+        jobs=args.jobs,
+        replace=args.replace,
+        budget=args.budget,
     )
     for line in summary_lines(written["design.json"]):
         print(line)

@@ -20,7 +20,7 @@ from typing import Any
 from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
-from feeddrive_mj.design.candidates import Mode
+from feeddrive_mj.design.candidates import BASES, Mode
 from feeddrive_mj.design.modal import coefficients, contributions, dominant_modes, modal_basis
 from feeddrive_mj.design.modal import shares as mode_shares
 from feeddrive_mj.design.plan import (
@@ -41,10 +41,17 @@ from feeddrive_mj.design.robustness import (
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
+from feeddrive_mj.runs import budget as budget_mod
 from feeddrive_mj.runs.executor import ExecutorLike
 from feeddrive_mj.runs.runner import resolve_scenario
 
 REFERENCE = "reference:corrected"
+
+
+class DesignError(RuntimeError):
+    """A design that cannot rank any program on this scenario (one line saying why)."""
+
+
 Runs = Mapping[Hashable, Measured]
 
 
@@ -81,8 +88,14 @@ def run_design(
     optimize: bool = False,
     jobs: ExecutorLike = None,
     progress: bool = True,
+    *,
+    budget: float = 1.0,
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
+
+    Before the first run, each run of the given program is checked against a run's budget
+    and the design's runs, counted from the settings, against the study's
+    (:func:`design_cost`); ``budget`` multiplies both.
 
     Returns
     -------
@@ -102,7 +115,13 @@ def run_design(
     try:
         basis = modal_basis(sc, sc.motion.s_end)
         num = numerics(sc.machine, float(basis.frequencies.min()), settings)
-        given = bar.run(given_tasks(sc, engines, num), jobs)
+        first = given_tasks(sc, engines, num)
+        cost = design_cost(first, engines, settings, optimize, budget)
+        if progress:
+            print(
+                f"design: {cost.text()} (estimated from the given program's runs)", file=sys.stderr
+            )
+        given = bar.run(first, jobs)
         doc = _given_section(sc, engines, decider, given, basis)
         modes = tuple(Mode(**m) for m in doc["dominant_modes"])
         cands = plan_candidates(sc, modes, settings)
@@ -145,6 +164,40 @@ def run_design(
     return doc, plan, timing
 
 
+def design_cost(
+    given: list[Task], engines: tuple[str, ...], settings: Settings, optimize: bool, factor: float
+) -> budget_mod.Total:
+    """The design's estimated cost: each of the given program's runs checked against a run's
+    budget, and the design's runs (counted from the settings: every candidate on every engine,
+    the robustness and textbook runs, the best ones' diagnostics, the optimizer's
+    evaluations), each as costly as the given program's run on its engine, against the
+    study's budget (:data:`feeddrive_mj.runs.budget.STUDY_BUDGET`).
+
+    Raises
+    ------
+    ScenarioError
+        One line: the run or the design beyond its budget, and the ``--budget`` that admits it.
+    """
+    per = {}
+    for task in given:
+        est = budget_mod.check(task.scenario, [task.engine], factor)
+        per[task.engine] = max(per.get(task.engine, est), est, key=lambda e: e.memory)
+    n_bases = len(settings.bases) if settings.bases is not None else len(BASES)
+    n_candidates = n_bases * (1 + len(settings.shapers)) + 1
+    stages = len(given) // max(1, len(engines))
+    total = budget_mod.Total()
+    for e in engines:
+        total.add(per[e], stages + n_candidates + 2 * stages)  # given, ranked, the best two
+    if settings.robustness:
+        n_conditions = len(settings.frequency_errors) + len(settings.end_fractions)
+        robust = n_conditions * (n_candidates + stages) + 2 * len(settings.textbook_errors)
+        total.add(per[engines[0]], robust)
+    if optimize:
+        total.add(per[engines[0]], settings.optimize_evaluations * 3)
+    budget_mod.check_total(total, "design", factor)
+    return total
+
+
 # --------------------------------------------------------------------------------------------
 # The sections of design.json
 # --------------------------------------------------------------------------------------------
@@ -165,6 +218,13 @@ def _given_section(
     not_ranked = fx.set_by_effects(parts[decider])
     given = {e: runs[("given", e, FULL)].residual for e in engines}
     ranked = [n for n in RANKED if n not in not_ranked and all(given[e][n] > 0 for e in engines)]
+    if not ranked:  # nothing left for a program to change: no ranking, no dominant mode
+        causes = "; ".join(f"{n}: {why}" for n, why in not_ranked.items()) or "none moves"
+        raise DesignError(
+            f"design: no signal of {', '.join(RANKED)} is left to rank programs by: the effects "
+            f"a program does not change set each one ({causes}); lower them (machine.mu, "
+            "cutting) or design on another scenario"
+        )
     own = runs[("given", decider, names[-1] if names else FULL)]
     c = coefficients(basis, own.deviation, own.t_state, T)
     share = mode_shares(contributions(basis, c, ranked))

@@ -19,7 +19,6 @@ Every file is written atomically.
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -32,8 +31,9 @@ from feeddrive_mj.design.plan import Plan
 from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.provenance import atomic_write_text
+from feeddrive_mj.provenance import atomic_write_text, json_ready
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
+from feeddrive_mj.runs.output import DESIGN_FILES, check_target, staged_folder
 from feeddrive_mj.viz import design_figures
 from feeddrive_mj.viz.program import sampled
 
@@ -49,16 +49,25 @@ def design(
     optimize: bool = False,
     jobs: ExecutorLike = None,
     progress: bool = True,
+    *,
+    replace: bool = False,
+    budget: float = 1.0,
 ) -> dict[str, Path]:
     """Run the design study (:func:`feeddrive_mj.design.job.run_design`) and write its files.
+
+    ``out`` is checked before the first run (:func:`feeddrive_mj.runs.output.check_target`),
+    and so is the design's estimated cost (``budget``: the factor on the budgets).
 
     Returns
     -------
     dict
         File name -> path of everything written.
     """
-    doc, plan, timing = run_design(scenario, engine, settings, optimize, jobs, progress)
-    return write(doc, plan, timing, Path(out), jobs)
+    check_target(out, replace, DESIGN_FILES)
+    doc, plan, timing = run_design(
+        scenario, engine, settings, optimize, jobs, progress, budget=budget
+    )
+    return write(doc, plan, timing, Path(out), jobs, replace)
 
 
 def summary_lines(design_json: str | Path) -> list[str]:
@@ -83,17 +92,7 @@ def _json(obj: Any) -> str:
     return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
 
 
-def _clean(obj: Any) -> Any:
-    """JSON-ready: numpy scalars to floats, non-finite floats to None (e.g. an unbounded jerk)."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+_clean = json_ready  # numpy scalars to floats, non-finite floats to None (an unbounded jerk)
 
 
 def winners(doc: dict[str, Any], plan: Plan) -> dict[str, Candidate]:
@@ -138,11 +137,23 @@ def write(
     timing: dict[str, float],
     out: Path,
     jobs: ExecutorLike = None,
+    replace: bool = False,
 ) -> dict[str, Path]:
     """Write every output file of a finished design into ``out`` (figures drawn by ``jobs``
-    worker processes)."""
+    worker processes): the folder is built under a temporary name and put in place complete
+    (:func:`feeddrive_mj.runs.output.staged_folder`); a folder that is not empty is refused,
+    or with ``replace`` replaced whole if it is a design's."""
+    with staged_folder(out, replace, DESIGN_FILES) as (tmp, target):
+        _write_files(doc, plan, timing, tmp, jobs)
+        names = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
+    return {name: target / name for name in names}
+
+
+def _write_files(
+    doc: dict[str, Any], plan: Plan, timing: dict[str, float], out: Path, jobs: ExecutorLike
+) -> None:
+    """The files of :func:`write`, into the (temporary) folder ``out``."""
     wall0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     for role, cand in winners(doc, plan).items():
         written[f"{role}.toml"] = atomic_write_text(
@@ -156,8 +167,7 @@ def write(
     written["design.md"] = atomic_write_text(out / "design.md", render_markdown(_clean(doc)))
     report = time.perf_counter() - wall0
     timing = {**timing, "report": report, "total_with_report": timing["total"] + report}
-    written["timing.json"] = atomic_write_text(out / "timing.json", _json(timing))
-    return written
+    atomic_write_text(out / "timing.json", _json(timing))
 
 
 def kinematics(candidate: Candidate) -> dict[str, np.ndarray]:

@@ -284,8 +284,7 @@ def read_text_file(path: Path, what: str = "scenario file", suffix: str = ".toml
         raise ScenarioError(f"{path}: not a regular file (a pipe or device); give a {suffix} file")
     if info.st_size > MAX_FILE_BYTES:
         raise ScenarioError(
-            f"{path}: {info.st_size} bytes is too large for a {what} "
-            f"(at most {MAX_FILE_BYTES})"
+            f"{path}: {info.st_size} bytes is too large for a {what} (at most {MAX_FILE_BYTES})"
         )
     try:
         with open(path, "rb") as fh:

@@ -50,6 +50,7 @@ from feeddrive_mj.paper.report import (
 from feeddrive_mj.provenance import REPO_ROOT, atomic_write_text
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
 from feeddrive_mj.runs.modes import modes_map
+from feeddrive_mj.runs.output import REPRODUCE_FILES, staged_folder
 from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.runs.runner import run_groups
 from feeddrive_mj.viz.modes import plot_frequency_map, save_both
@@ -306,13 +307,16 @@ def reproduce(
     jobs: int | None = None,
     sensitivity: bool = True,
     publish: bool = False,
+    replace: bool = False,
 ) -> Path:
     """Run the paper's presets, draw its figures, judge its claims and write the report.
 
     Parameters
     ----------
     out : path
-        Output folder (created).
+        Output folder: built under a temporary name and put in place complete
+        (:func:`feeddrive_mj.runs.output.staged_folder`); a folder that is not empty is
+        refused, or with ``replace`` replaced whole if it is an earlier reproduce's.
     video : bool
         Also render a video per preset to ``out/videos/<preset>.mp4``.
     jobs : int or None
@@ -329,8 +333,21 @@ def reproduce(
         ``out/report.md``.
     """
     clock = _Clock()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    with staged_folder(out, replace, REPRODUCE_FILES) as (tmp, target):
+        _reproduce_into(tmp, target, clock, video, jobs, sensitivity, publish)
+    return target / "report.md"
+
+
+def _reproduce_into(
+    out: Path,
+    target: Path,
+    clock: _Clock,
+    video: bool,
+    jobs: int | None,
+    sensitivity: bool,
+    publish: bool,
+) -> None:
+    """:func:`reproduce`'s work, into the temporary folder ``out`` that becomes ``target``."""
 
     scenarios = paper_scenarios()
     var = sensitivity_scenarios() if sensitivity else []
@@ -364,8 +381,7 @@ def reproduce(
     timing = clock.timing(jobs)
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")
     phases = ", ".join(f"{name} {dt:.1f} s" for name, dt in clock.phases.items())
-    clock.say(f"done: {report_json.name}, {report_md.name} in {out} (phases: {phases})")
-    return report_md
+    clock.say(f"done: {report_json.name}, {report_md.name} in {target} (phases: {phases})")
 
 
 def publish_docs(report: Mapping[str, Any], out: Path, root: Path) -> None:

@@ -278,8 +278,7 @@ def check_address(address: str) -> tuple[str, str, int | None]:
     scheme, sep, rest = address.partition("://")
     if not sep or scheme not in SCHEMES or not rest:
         raise ValueError(
-            f"--scheduler: must be 'local' or an address such as tcp://HOST:8786, "
-            f"got {address!r}"
+            f"--scheduler: must be 'local' or an address such as tcp://HOST:8786, got {address!r}"
         )
     host, colon, port_text = rest.rpartition(":")
     if not colon:

@@ -21,6 +21,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -34,7 +36,8 @@ from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.provenance import atomic_write_text, provenance
+from feeddrive_mj.provenance import atomic_write_text, json_ready, provenance
+from feeddrive_mj.runs.output import MODES_FILES, staged_folder
 
 #: Positions of the default map: this many, evenly over the whole allowed range 0 .. L - l.
 DEFAULT_POSITIONS = 41
@@ -42,6 +45,36 @@ DEFAULT_POSITIONS = 41
 #: What modes.csv and frf.csv hold, column by column.
 MODES_COLUMNS = ("engine", "s", "mode", "frequency", "damping_ratio", "label")
 FRF_COLUMNS = ("engine", "s", "frequency", "magnitude", "phase", "real", "imag")
+
+
+#: The default budget of a map: linearizations, positions times engines (each a few
+#: milliseconds: the 41 positions of the default map on two engines take well under a second;
+#: docs/benchmarks.md). ``--budget X`` multiplies it.
+MAP_BUDGET = 10_000
+
+
+def check_map_cost(
+    count: int | None, at: Sequence[float] | None, engines: Sequence[str], factor: float = 1.0
+) -> int:
+    """The map's cost in linearizations (positions times engines), printed to stderr, or a
+    one-line ScenarioError naming ``--positions`` / ``--at`` beyond :data:`MAP_BUDGET` times
+    ``factor``, before anything is computed."""
+    n = len(at) if at is not None else (DEFAULT_POSITIONS if count is None else count)
+    cost = n * max(1, len(engines))
+    limit = MAP_BUDGET * factor
+    if cost > limit:
+        option = "--at" if at is not None else "--positions"
+        raise ScenarioError(
+            f"{option}: {n} positions on {len(engines)} engines is {cost} linearizations, more "
+            f"than the budget of {limit:.3g}; give fewer positions or raise the budget "
+            f"(--budget {math.ceil(cost / MAP_BUDGET)})"
+        )
+    print(
+        f"modes: {n} positions x {len(engines)} engines = {cost} linearizations "
+        f"(budget {limit:.3g})",
+        file=sys.stderr,
+    )
+    return cost
 
 
 def map_positions(
@@ -216,22 +249,21 @@ class ModesResult:
             "provenance": provenance(self.scenario),
         }
 
-    def write(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write every file of the module docstring into ``out_dir`` (each one atomically)."""
+    def write(self, out_dir: str | Path, replace: bool = False) -> dict[str, Path]:
+        """Write every file of the module docstring into ``out_dir``: the folder is built under
+        a temporary name and put in place complete (:func:`.output.staged_folder`); a folder
+        that is not empty is refused, or with ``replace`` replaced whole if it is a map's."""
         from feeddrive_mj.viz import modes as viz_modes
 
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        written = {
-            "modes.csv": atomic_write_text(out / "modes.csv", self.modes_csv()),
-            "modes.json": atomic_write_text(
-                out / "modes.json", json.dumps(self.to_json(), indent=2) + "\n"
-            ),
-            "frf.csv": atomic_write_text(out / "frf.csv", self.frf_csv()),
-        }
-        for path in viz_modes.write_figures(self, out):
-            written[path.name] = path
-        return written
+        with staged_folder(out_dir, replace, MODES_FILES) as (out, target):
+            atomic_write_text(out / "modes.csv", self.modes_csv())
+            # strict JSON: a non-finite number (an undamped mode's infinite receptance) is null
+            text = json.dumps(json_ready(self.to_json()), indent=2, allow_nan=False) + "\n"
+            atomic_write_text(out / "modes.json", text)
+            atomic_write_text(out / "frf.csv", self.frf_csv())
+            viz_modes.write_figures(self, out)
+            names = sorted(p.name for p in out.iterdir())
+        return {name: target / name for name in names}
 
 
 def _systems(
