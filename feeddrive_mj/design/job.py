@@ -11,6 +11,7 @@ content of design.json.
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from collections.abc import Hashable, Mapping
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import BASES, Mode
@@ -180,7 +182,16 @@ def design_cost(
     """
     per = {}
     for task in given:
-        est = budget_mod.check(task.scenario, [task.engine], factor)
+        try:
+            est = budget_mod.check(task.scenario, [task.engine], factor)
+        except ScenarioError as exc:  # the design sets the numerics: name the user's key
+            motion = task.scenario.motion
+            key = "motion.duration" if motion.duration is not None else "motion.v_max"
+            why = re.sub(r"change [\w.]+ or raise", "raise", str(exc).split(": ", 1)[-1])
+            raise ScenarioError(
+                f"{key}: the design's runs of a move of T = {motion.T:g} (window and steps "
+                f"set by the design from T and the machine): {why}"
+            ) from None
         per[task.engine] = max(per.get(task.engine, est), est, key=lambda e: e.memory)
     n_bases = len(settings.bases) if settings.bases is not None else len(BASES)
     n_candidates = n_bases * (1 + len(settings.shapers)) + 1

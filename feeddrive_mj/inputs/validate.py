@@ -104,7 +104,7 @@ def motion(table: Any, m: Machine, base_dir: Path | None = None) -> Motion:
     for key, s in (("s_start", s_start), ("s_end", s_end)):
         # s is monotone between s_start and s_end, so checking both ends covers the whole travel
         # (and a shaped program: its s is a weighted mean of the base's, all weights > 0).
-        if s < 0.0 or s + m.l > m.L:
+        if off_base(s, m):
             raise ScenarioError(
                 f"motion.{key}: the table must stay on the base, 0 <= s <= L - l = "
                 f"{m.L - m.l:g}, got {s:g}"
@@ -122,6 +122,18 @@ def _path(key: str, value: Any, base_dir: Path | None) -> str:
     return str(path)
 
 
+#: How far past an end of the base (in units of L) a position may lie and still count as on
+#: it: a few rounding errors of the spline or of ``s + l`` (a move that touches s = L - l
+#: exactly evaluates there to within an ulp or two of it).
+ON_BASE_TOLERANCE = 16 * sys.float_info.epsilon
+
+
+def off_base(s: float, m: Machine) -> bool:
+    """Whether the table at ``s`` leaves the base, 0 <= s <= L - l (to within rounding)."""
+    tol = ON_BASE_TOLERANCE * m.L
+    return s < -tol or s + m.l > m.L + tol
+
+
 def _check_extent(fam: Family, options: dict[str, Any], m: Machine) -> None:
     """A program whose travel may reverse stays on the base: V keeps one sign on each piece,
     so the extremes of s lie at the ends of the move and at the pieces' ends inside it."""
@@ -130,7 +142,7 @@ def _check_extent(fam: Family, options: dict[str, Any], m: Machine) -> None:
     for i, piece in enumerate(prog.pieces[1:-1], start=1):
         points.append((float(prog.evaluate(piece.t0, piece=i)[0]), piece.t0))
     for s, t in points:
-        if s < 0.0 or s + m.l > m.L:
+        if off_base(s, m):
             key = sorted(fam.path_keys)[0] if fam.path_keys else "s_end"
             raise ScenarioError(
                 f"motion.{key}: the move leaves the base, 0 <= s <= L - l = {m.L - m.l:g}; "

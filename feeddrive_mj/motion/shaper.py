@@ -141,7 +141,8 @@ def parse_shaper(table: Mapping[str, Any], where: str = "motion.shaper") -> Shap
 
 
 def check_damping(where: str, kind: str, zeta: float) -> float:
-    """A damping ratio in [0, 1) (EI: [0, 0.3]), or a one-line error naming the key."""
+    """A damping ratio in [0, 1) (EI: [0, 0.3]) at which the shaper's impulses do not
+    degenerate (:data:`MIN_IMPULSE_WEIGHT`), or a one-line error naming the key."""
     if not 0.0 <= zeta < 1.0:
         raise ScenarioError(f"{where}.damping_ratio: must lie in [0, 1), got {zeta:g}")
     if kind == "EI" and zeta > EI_MAX_DAMPING:
@@ -149,7 +150,39 @@ def check_damping(where: str, kind: str, zeta: float) -> float:
             f"{where}.damping_ratio: EI is designed for 0 <= damping_ratio <= "
             f"{EI_MAX_DAMPING:g}, got {zeta:g}"
         )
+    order = _ORDER.get(kind)
+    if order is not None and _weakest(zeta, order) < MIN_IMPULSE_WEIGHT:
+        raise ScenarioError(
+            f"{where}.damping_ratio: at {zeta:g} the {kind} shaper's last impulse weighs "
+            f"{_weakest(zeta, order):.3g} of the whole (less than {MIN_IMPULSE_WEIGHT:g}): it "
+            f"would shape nothing and only delay the stop; give damping_ratio <= "
+            f"{max_damping(kind):.6g}"
+        )
     return zeta
+
+
+#: The least weight (fraction of the whole) of a shaper's weakest impulse: below it, the
+#: impulse changes the program by less than a part in a million but still sets the move's end
+#: (a ZV shaper at damping ratio 0.999999 would stretch a move of 80 to 1190.7).
+MIN_IMPULSE_WEIGHT = 1e-6
+#: The power of K/(1+K) that is the weakest impulse's weight, per type (module docstring).
+_ORDER = {"ZV": 1, "ZVD": 2, "ZVDD": 3}
+
+
+def _weakest(zeta: float, order: int) -> float:
+    """The weight of the last impulse of a ZV-family shaper of ``order`` at ``zeta``."""
+    K = math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta))
+    return (K / (1.0 + K)) ** order
+
+
+def max_damping(kind: str) -> float:
+    """The largest damping ratio at which ``kind``'s weakest impulse keeps
+    :data:`MIN_IMPULSE_WEIGHT` (EI: :data:`EI_MAX_DAMPING`)."""
+    if kind not in _ORDER:
+        return EI_MAX_DAMPING
+    r = MIN_IMPULSE_WEIGHT ** (1.0 / _ORDER[kind])
+    log_k = -math.log(r / (1.0 - r))
+    return log_k / math.hypot(math.pi, log_k) * (1.0 - 1e-12)
 
 
 def with_modes(
@@ -262,7 +295,8 @@ def combined(specs: Sequence[ShaperSpec]) -> tuple[np.ndarray, np.ndarray]:
         t = np.add.outer(t, t2).ravel()
     times, inverse = np.unique(t, return_inverse=True)
     amps = np.array([math.fsum(A[inverse == k]) for k in range(times.size)])
-    return amps, times
+    keep = amps != 0.0  # an impulse of no weight shapes nothing and never sets the stop
+    return amps[keep], times[keep]
 
 
 def delay(specs: Sequence[ShaperSpec]) -> float:

@@ -13,7 +13,10 @@ docs/programs.md.
 from __future__ import annotations
 
 import csv
+import io
 import math
+import re
+import stat
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -29,6 +32,11 @@ from feeddrive_mj.motion.poly import PolyPiece, peak_speed, sign_of, split, velo
 HEADER = ("t", "s")
 #: The fewest samples: the start and the end (two samples give the order-5 polynomial).
 MIN_SAMPLES = 2
+#: The largest move file read [bytes]: about 600 000 rows of ``t,s`` at full precision.
+MAX_FILE_BYTES = 16 << 20
+#: A number as a move file may write it: decimal, optional sign, fraction and exponent (no
+#: ``8_0``, which Python's ``float`` would read as 80, no ``inf``, ``nan`` or hex).
+_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*")
 
 
 def read_samples(path: str | Path) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -44,8 +52,19 @@ def read_samples(path: str | Path) -> tuple[tuple[float, ...], tuple[float, ...]
     path = Path(path)
     where = f"motion.file: {path}"
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioError(f"{where}: not a regular file (a folder, pipe or device)")
+        if info.st_size > MAX_FILE_BYTES:
+            raise ScenarioError(
+                f"{where}: {info.st_size} bytes is too large for a move file (at most "
+                f"{MAX_FILE_BYTES})"
+            )
+        with path.open("rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise ScenarioError(f"{where}: too large for a move file (at most {MAX_FILE_BYTES})")
+        rows = list(csv.reader(io.StringIO(data.decode("utf-8"), newline="")))
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read the move file ({exc.strerror})") from None
     except (UnicodeDecodeError, csv.Error) as exc:
@@ -60,12 +79,16 @@ def read_samples(path: str | Path) -> tuple[tuple[float, ...], tuple[float, ...]
         if len(row) != 2:
             raise ScenarioError(f"{where} line {line}: expected 2 values t,s, got {len(row)}")
         for name, cell, out in (("t", row[0], t), ("s", row[1], s)):
-            try:
-                value = float(cell)
-            except ValueError:
+            if _NUMBER.fullmatch(cell) is None:
+                if cell.strip().lower().lstrip("+-") in ("inf", "infinity", "nan"):
+                    raise ScenarioError(
+                        f"{where} line {line}: {name} = {cell.strip()} is not finite"
+                    )
                 raise ScenarioError(
-                    f"{where} line {line}: {name} = {cell!r} is not a number"
-                ) from None
+                    f"{where} line {line}: {name} = {cell!r} is not a number (decimal digits, "
+                    "a point and an exponent)"
+                )
+            value = float(cell)
             if not math.isfinite(value):
                 raise ScenarioError(f"{where} line {line}: {name} = {cell.strip()} is not finite")
             out.append(value)

@@ -39,7 +39,7 @@ RUN_FILES = (
     ".*.part*",
 )
 #: What the other commands' folders hold (and the temporary names of their writers).
-MODES_FILES = ("modes.csv", "modes.json", "frf.csv", "*.png", ".*.part*")
+MODES_FILES = ("modes.csv", "modes.json", "frf.csv", "*.png", "*.svg", ".*.part*")
 DESIGN_FILES = ("*.toml", "design.json", "design.md", "timing.json", "figures", ".*.part*")
 REPRODUCE_FILES = (
     "report.md",
