@@ -85,6 +85,11 @@ def cmd_video(args: argparse.Namespace) -> int:
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
     if args.compare:
+        if args.mode is not None or args.at is not None:
+            from feeddrive_mj.checks import ScenarioError
+
+            option = "--mode" if args.mode is not None else "--at"
+            raise ScenarioError(f"{option}: not with --compare (a mode's video is of one scenario)")
         check_options(args.out, **options)
         check_writable_parent(args.out)
         return _compare_video(args, options)
@@ -214,7 +219,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     check_size(args.size)
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
-    a, b = run_many(scenarios, ["mujoco"], processes=2)
+    a, b = run_many(scenarios, ["mujoco"], processes=2, budget=args.budget)
     facts = render_comparison(a, b, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "

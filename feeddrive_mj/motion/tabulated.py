@@ -36,7 +36,7 @@ MIN_SAMPLES = 2
 MAX_FILE_BYTES = 16 << 20
 #: A number as a move file may write it: decimal, optional sign, fraction and exponent (no
 #: ``8_0``, which Python's ``float`` would read as 80, no ``inf``, ``nan`` or hex).
-_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*")
+_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*", re.ASCII)
 
 
 def read_samples(path: str | Path) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -23,17 +23,21 @@ from feeddrive_mj.viz.style import PROGRAM_BREAK_LINE, PROGRAM_LINE
 FORMATS = ("png", "svg")
 #: Samples per piece for the curves and the peaks (each piece's ends included).
 SAMPLES_PER_PIECE = 400
+#: The most samples a drawing takes over all pieces (a tabulated move of 100 000 rows has as
+#: many pieces): each piece then gets fewer, and never fewer than its two ends and its middle.
+MAX_SAMPLES = 400_000
 
 
 def sampled(program: MotionProgram, t_end: float) -> dict[str, np.ndarray]:
     """``t, s, V, a, jerk`` sampled piece by piece on ``[0, t_end]``, each piece from its own
     formula (both one-sided values at a breakpoint, so the jumps show)."""
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "s", "v", "a", "jerk")}
+    per_piece = max(3, min(SAMPLES_PER_PIECE, MAX_SAMPLES // max(1, len(program.pieces))))
     for i, piece in enumerate(program.pieces):
         lo, hi = piece.t0, min(piece.t1, t_end)
         if hi <= lo:
             break
-        t = np.linspace(lo, hi, SAMPLES_PER_PIECE)
+        t = np.linspace(lo, hi, per_piece)
         s, v, a = program.evaluate(t, piece=i)
         for key, x in zip(parts, (t, s, v, a, piece.acceleration_series().jerk(t)), strict=True):
             parts[key].append(np.broadcast_to(x, t.shape))
