@@ -4,7 +4,7 @@ A sweep file is TOML (docs/sweep.md)::
 
     [base]
     preset = "cycloidal-v0.01"     # or scenario = "base.toml" (relative to the sweep file)
-    unset = ["motion.duration"]    # optional: keys of the base to drop
+    unset = ["cutting.f_cx"]       # optional: keys of the base to drop
     "simulation.t_end" = 90.0      # optional overrides, by the scenario's dotted keys
 
     [sweep]
@@ -99,8 +99,8 @@ class Sweep:
         The file's text (recorded with the results).
     base : dict
         The base scenario in the file layout, keys unset and overrides applied (validated
-        with each point's values: a base may lack a key that an axis gives, such as
-        ``motion.v_max`` after ``unset = ["motion.duration"]``).
+        with each point's values: an axis may give a key the base lacks, or replace the other
+        key of an exclusive pair, as ``motion.v_max`` replaces ``motion.duration``).
     name : str
         The base scenario's name (each point is named ``<name>-<run id>``).
     mode : str
