@@ -237,7 +237,10 @@ def motion_for(
     (or, for the limit-given families, ``v_max``) is moved by single floating-point steps
     until the built move ends at ``T`` itself. None where the base cannot take the time.
     """
-    keys = BASES[base][1](abs(s_end - s_start), T - shaper_delay(tables), modes)
+    remaining = T - shaper_delay(tables)
+    if not remaining > 0.0:  # the shapers alone take the whole move time (a short move)
+        return None
+    keys = BASES[base][1](abs(s_end - s_start), remaining, modes)
     if keys is None:
         return None
     motion = {"profile": keys.pop("profile"), "s_start": s_start, "s_end": s_end, **keys}
@@ -280,7 +283,7 @@ def build(
 
     ``modes``: the dominant modes, largest share first (one is enough without "2-mode").
     A base that cannot take the time it is given (a tuned S-curve whose jerk time exceeds
-    T / 4) is left out.
+    T / 4; a shaped base when the shapers' delay is the whole move time) is left out.
     """
     names = list(BASES) if bases is None else list(bases)
     unknown = [n for n in names if n not in BASES]

@@ -16,6 +16,7 @@ name, e)``, ``("textbook-shaped", name, e)``, ``("best", name, engine, stage)``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,7 +41,8 @@ from feeddrive_mj.design.robustness import (
     textbook_base,
 )
 from feeddrive_mj.design.settings import Numerics, Settings
-from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.inputs.scenario import RK4_STEPS_PER_PERIOD, Scenario
+from feeddrive_mj.inputs.timescales import PROGRAM_MIN_STEPS
 
 #: The stage name of a run with every effect on.
 FULL = "full"
@@ -88,8 +90,15 @@ class Plan:
 
     def run_scenario(self, candidate: Candidate, robust: bool = False, **sections: Any) -> Scenario:
         """A candidate on the given machine with the design's numerics (``robust``: those of
-        the robustness study) and section overrides."""
+        the robustness study) and section overrides; a candidate whose program has a time
+        scale shorter than the design's step resolves (a short shaped move) gets a finer
+        MuJoCo step, an exact divisor of the output step, as a run's default would be."""
         sim = self.numerics.simulation(self.T, robust)
+        free = {k: v for k, v in sim.items() if k != "timestep"}
+        tau = candidate.scenario(self.scenario, free, **sections).program_scales().tau
+        if sim["timestep"] > tau / PROGRAM_MIN_STEPS:
+            substeps = math.ceil(sim["output_step"] / (tau / RK4_STEPS_PER_PERIOD) - 1e-9)
+            sim["timestep"] = sim["output_step"] / substeps
         return candidate.scenario(self.scenario, sim, **sections)
 
     def given(self) -> Candidate:
