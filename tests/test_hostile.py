@@ -636,3 +636,36 @@ def test_every_command_refuses_a_folder_that_is_not_its_own(
         line = one_error_line(capsys)
         assert line.startswith(f"feeddrive: error: --out: {out} ")
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_under_a_local_cluster_prints_one_line(tmp_path: Path) -> None:
+    # a terminal's Ctrl-C reaches the whole process group: the sweep and its Dask workers
+    path = tmp_path / "s.toml"
+    path.write_text(GRID + '"machine.mu" = { start = 0.02, stop = 0.3, num = 40 }\n')
+    out = tmp_path / "o"
+    argv = [sys.executable, "-m", "feeddrive_mj.cli", "sweep", str(path), "--out", str(out)]
+    argv += ["--scheduler", "local", "--workers", "2", "--engine", "reference", "--no-progress"]
+    proc = subprocess.Popen(
+        argv,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 300  # a bound against a hang, not a timing
+        while not (out / "parts").is_dir() or not any((out / "parts").iterdir()):
+            assert proc.poll() is None and time.monotonic() < deadline, "no run finished"
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert lines[-1] == "feeddrive: interrupted" and len(lines) <= 3, lines
