@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +30,7 @@ from feeddrive_mj.design.robustness import Condition, conditions, scaled_stiffne
 from feeddrive_mj.design.settings import RANKED, SHAPERS, Numerics, Settings, numerics
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.inputs.scenario import load_scenario
+from tests.cli_helpers import feeddrive
 
 PAPER = ("cycloidal", "constant-acceleration", "asymmetric-r0.25", "asymmetric-r0.75")
 #: A relative tolerance on times built from sums of segment times and shaper delays: rounding
@@ -234,6 +233,7 @@ def reduced(tmp_path_factory):
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 def test_must_show_best_against_the_papers_best(reduced):
     _, _, doc = reduced
     assert doc["not_ranked"] == {"h5": {"set_by": "friction"}}
@@ -359,10 +359,7 @@ def test_robustness_and_the_textbook_check_on_one_shaper():
 
 
 def _cli(*args: str, cwd: Path | None = None):
-    return subprocess.run(
-        [sys.executable, "-m", "feeddrive_mj.cli", *args],
-        capture_output=True, text=True, timeout=120, cwd=cwd,
-    )  # fmt: skip
+    return feeddrive(*args, cwd=cwd)
 
 
 @pytest.mark.parametrize(
@@ -393,6 +390,7 @@ def test_compare_refuses_two_machines(tmp_path):
     assert proc.returncode == 2 and "machine.k1" in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow
 def test_the_robust_optimizer_judges_the_band(tmp_path):
     settings = Settings(
         bases=("polynomial-7",), shapers=("2-mode",), robustness=False, optimize_evaluations=2,
