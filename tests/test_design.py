@@ -366,8 +366,8 @@ def _cli(*args: str, cwd: Path | None = None):
     "args, fragment",
     [
         (["design", "--preset", "nope", "--out", "x"], "preset"),
-        (["design", "--preset", "cycloidal-v0.01", "--out", "x", "--optimize-band", "0.7"],
-         "frequency errors"),
+        (["design", "--preset", "cycloidal-v0.01", "--out", "x", "--optimize", "--optimize-band",
+          "0.7"], "--optimize-band: must be a number in [0, 0.5)"),
         (["design", "--out", "x"], "SCENARIO.toml"),
         (["video", "--compare", "cycloidal-v0.01", "nope.toml", "--out", "v.mp4"], "nope.toml"),
         (["video", "--compare", "cycloidal-v0.01", "cycloidal-v0.04", "--out", "v.mp4",
