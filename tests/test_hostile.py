@@ -419,14 +419,18 @@ def test_sweep_files_give_points_that_use_every_value_or_one_line(data) -> None:
                         assert other.split(".")[1] not in d[other.split(".")[0]]
 
 
+#: A sweep over v_max of a preset timed by its duration, with no ``unset``.
+V_MAX_SWEEP = (
+    '[base]\npreset = "cycloidal-v0.01"\n"simulation.t_end" = 60.0\n'
+    '[sweep]\n"motion.v_max" = [0.02, 0.04]\n'
+)
+
+
 def test_a_sweep_over_v_max_of_a_preset_timed_by_duration_runs_with_no_unset(
     tmp_path: Path,
 ) -> None:
     path = tmp_path / "v.toml"
-    path.write_text(
-        '[base]\npreset = "cycloidal-v0.01"\n"simulation.t_end" = 60.0\n'
-        '[sweep]\n"motion.v_max" = [0.02, 0.04]\n'
-    )
+    path.write_text(V_MAX_SWEEP)
     sweep = load_sweep(path)
     assert sweep.replaced == (("motion.v_max", "motion.duration"),)
     for p, v in zip(sweep.points, (0.02, 0.04), strict=True):
@@ -439,10 +443,7 @@ def test_the_v_max_sweep_of_a_duration_preset_runs_and_records_the_replaced_key(
     tmp_path: Path,
 ) -> None:
     path = tmp_path / "v.toml"
-    path.write_text(
-        '[base]\npreset = "cycloidal-v0.01"\n"simulation.t_end" = 60.0\n'
-        '[sweep]\n"motion.v_max" = [0.02, 0.04]\n'
-    )
+    path.write_text(V_MAX_SWEEP)
     sweep = load_sweep(path)
     report = run_sweep(sweep, tmp_path / "o", REF, workers=1, progress=False, figures=False)
     assert report.errors == 0 and report.ran == 2
