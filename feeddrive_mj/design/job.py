@@ -11,7 +11,6 @@ content of design.json.
 
 from __future__ import annotations
 
-import re
 import sys
 import time
 from collections.abc import Hashable, Mapping
@@ -19,10 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
-from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
-from feeddrive_mj.design.candidates import BASES, Mode
+from feeddrive_mj.design.candidates import Mode
+from feeddrive_mj.design.cost import design_cost
 from feeddrive_mj.design.modal import coefficients, contributions, dominant_modes, modal_basis
 from feeddrive_mj.design.modal import shares as mode_shares
 from feeddrive_mj.design.plan import (
@@ -43,7 +42,6 @@ from feeddrive_mj.design.robustness import (
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
-from feeddrive_mj.runs import budget as budget_mod
 from feeddrive_mj.runs.executor import ExecutorLike
 from feeddrive_mj.runs.runner import resolve_scenario
 
@@ -95,9 +93,7 @@ def run_design(
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
 
-    Before the first run, each run of the given program is checked against a run's budget
-    and the design's runs, counted from the settings, against the study's
-    (:func:`design_cost`); ``budget`` multiplies both.
+    The cost is checked before the first run (:func:`.cost.design_cost`, ``budget`` its factor).
 
     Returns
     -------
@@ -164,49 +160,6 @@ def run_design(
         "engine_runs": bar.summary(),
     }
     return doc, plan, timing
-
-
-def design_cost(
-    given: list[Task], engines: tuple[str, ...], settings: Settings, optimize: bool, factor: float
-) -> budget_mod.Total:
-    """The design's estimated cost: each of the given program's runs checked against a run's
-    budget, and the design's runs (counted from the settings: every candidate on every engine,
-    the robustness and textbook runs, the best ones' diagnostics, the optimizer's
-    evaluations), each as costly as the given program's run on its engine, against the
-    study's budget (:data:`feeddrive_mj.runs.budget.STUDY_BUDGET`).
-
-    Raises
-    ------
-    ScenarioError
-        One line: the run or the design beyond its budget, and the ``--budget`` that admits it.
-    """
-    per = {}
-    for task in given:
-        try:
-            est = budget_mod.check(task.scenario, [task.engine], factor)
-        except ScenarioError as exc:  # the design sets the numerics: name the user's key
-            motion = task.scenario.motion
-            key = "motion.duration" if motion.duration is not None else "motion.v_max"
-            why = re.sub(r"change [\w.]+ or raise", "raise", str(exc).split(": ", 1)[-1])
-            raise ScenarioError(
-                f"{key}: the design's runs of a move of T = {motion.T:g} (window and steps "
-                f"set by the design from T and the machine): {why}"
-            ) from None
-        per[task.engine] = max(per.get(task.engine, est), est, key=lambda e: e.memory)
-    n_bases = len(settings.bases) if settings.bases is not None else len(BASES)
-    n_candidates = n_bases * (1 + len(settings.shapers)) + 1
-    stages = len(given) // max(1, len(engines))
-    total = budget_mod.Total()
-    for e in engines:
-        total.add(per[e], stages + n_candidates + 2 * stages)  # given, ranked, the best two
-    if settings.robustness:
-        n_conditions = len(settings.frequency_errors) + len(settings.end_fractions)
-        robust = n_conditions * (n_candidates + stages) + 2 * len(settings.textbook_errors)
-        total.add(per[engines[0]], robust)
-    if optimize:
-        total.add(per[engines[0]], settings.optimize_evaluations * 3)
-    budget_mod.check_total(total, "design", factor)
-    return total
 
 
 # --------------------------------------------------------------------------------------------

@@ -231,28 +231,23 @@ def run_sweep(
     sweep : Sweep
         From :func:`feeddrive_mj.inputs.sweep.load_sweep` (every point validated).
     out_dir : path
-        The output folder: new or empty, or the folder of the same sweep (same base scenario
-        and engines: its finished points are skipped); anything else is refused unless
-        ``replace`` (then a sweep's folder is replaced whole).
+        New or empty, or the same sweep's folder (same base and engines: its finished points
+        are skipped); anything else is refused unless ``replace`` (a sweep's, replaced whole).
     engines : registry names, e.g. ``["reference:corrected"]``
     workers, scheduler
         Where the runs go (:func:`feeddrive_mj.runs.executor.open_executor`).
     keep_histories : bool
-        Also write each run's CSV files, summary.json and scenario.toml to ``runs/<run_id>/``.
-    progress : bool
-        A progress bar on stderr (count, rate, time left).
-    figures : bool
-        Draw the sweep's figures at the end (:mod:`feeddrive_mj.viz.sweep`).
-    budget : float
-        Factor on a run's budget and on the study's (:mod:`feeddrive_mj.runs.budget`).
-    announce : callable, optional
-        Called with one line: the estimate, before anything runs.
+        Also write each run's files (CSV, summary.json, scenario.toml) to ``runs/<run_id>/``.
+    progress, figures : bool
+        A progress bar on stderr; the figures at the end (:mod:`feeddrive_mj.viz.sweep`).
+    budget, announce
+        Factor on a run's and the study's budget (:mod:`.budget`); ``announce(line)``, if
+        given, gets the estimate before anything runs.
 
     Raises
     ------
     ScenarioError
-        Before anything runs: an unusable ``out_dir``, a point beyond a run's budget, the
-        sweep beyond the study's budget.
+        Before anything runs: an unusable ``out_dir``, a point or the sweep beyond its budget.
     """
     engines = tuple(engines)
     meta = _metadata(sweep, engines)
@@ -260,20 +255,8 @@ def run_sweep(
     fresh = store.check_folder(meta["identity"], replace)
     report = SweepReport(Path(out_dir), len(sweep.points), len(engines))
     ids = sweep.points.run_ids()
-    done = set() if fresh else store.finished(ids, histories=keep_histories)
-    todo = [i for i, rid in enumerate(ids) if rid not in done]
-    report.skipped = len(ids) - len(todo)
-    report.estimate = plan_sweep(sweep, todo, engines, budget)
-    if announce is not None:
-        announce(
-            f"sweep: {len(todo)} of {len(ids)} points to run on {len(engines)} engines: "
-            f"{report.estimate.text()}"
-        )
-
-    def tasks() -> Iterator[PointTask]:  # made as the workers free up
-        for i in todo:
-            yield PointTask(ids[i], sweep.points[i].scenario, engines, keep_histories)
-
+    todo = _todo(sweep, store, ids, fresh, keep_histories, budget, report, announce)
+    tasks = _tasks(sweep, ids, todo, engines, keep_histories)  # made as the workers free up
     lost: dict[str, list[dict[str, Any]]] = {}
     bar = None
     try:
@@ -284,7 +267,7 @@ def run_sweep(
             )
             bar = tqdm(total=len(todo), unit="run", desc="sweep", disable=not progress)
             outcomes = map_unordered(
-                run_point, tasks(), executor, return_exceptions=True, n_items=len(todo)
+                run_point, tasks, executor, return_exceptions=True, n_items=len(todo)
             )
             for i, outcome in outcomes:
                 if isinstance(outcome, BaseException):
@@ -305,6 +288,38 @@ def run_sweep(
     if bar is None:  # interrupted before the executor was up: nothing ran, nothing written
         return report
     return _finish(store, sweep, engines, lost, meta, report, figures)
+
+
+def _tasks(
+    sweep: Sweep, ids: list[str], todo: list[int], engines: tuple[str, ...], keep: bool
+) -> Iterator[PointTask]:
+    """The tasks of the points ``todo``, each made when the executor asks for it."""
+    for i in todo:
+        yield PointTask(ids[i], sweep.points[i].scenario, engines, keep)
+
+
+def _todo(
+    sweep: Sweep,
+    store: SweepStore,
+    ids: list[str],
+    fresh: bool,
+    keep_histories: bool,
+    budget: float,
+    report: SweepReport,
+    announce: Callable[[str], None] | None,
+) -> list[int]:
+    """The points still to run (all of them in a fresh folder), their estimate checked
+    (:func:`plan_sweep`) and announced; ``report`` gets the skipped count and the estimate."""
+    done = set() if fresh else store.finished(ids, histories=keep_histories)
+    todo = [i for i, rid in enumerate(ids) if rid not in done]
+    report.skipped = len(ids) - len(todo)
+    report.estimate = plan_sweep(sweep, todo, store.engines, budget)
+    if announce is not None:
+        announce(
+            f"sweep: {len(todo)} of {len(ids)} points to run on {len(store.engines)} engines: "
+            f"{report.estimate.text()}"
+        )
+    return todo
 
 
 def _finish(
