@@ -139,8 +139,12 @@ def cmd_modes(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
     engines = engine_names(args.engine, args.reference_variant)
-    check_map_cost(args.positions, args.at, engines, args.budget)
+    cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
+    print(
+        f"modes: {cost} linearizations ({len(positions)} positions x {len(engines)} engines)",
+        file=sys.stderr,
+    )
     result = modes_map(scenario, positions, engines)
     written = result.write(args.out, replace=args.replace)
     print("\n".join(summary_lines(result)))

@@ -22,7 +22,6 @@ import csv
 import io
 import json
 import math
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -56,9 +55,9 @@ MAP_BUDGET = 10_000
 def check_map_cost(
     count: int | None, at: Sequence[float] | None, engines: Sequence[str], factor: float = 1.0
 ) -> int:
-    """The map's cost in linearizations (positions times engines), printed to stderr, or a
-    one-line ScenarioError naming ``--positions`` / ``--at`` beyond :data:`MAP_BUDGET` times
-    ``factor``, before anything is computed."""
+    """The map's cost in linearizations (positions times engines), or a one-line
+    ScenarioError naming ``--positions`` / ``--at`` beyond :data:`MAP_BUDGET` times
+    ``factor``, before anything is made or computed."""
     n = len(at) if at is not None else (DEFAULT_POSITIONS if count is None else count)
     cost = n * max(1, len(engines))
     limit = MAP_BUDGET * factor
@@ -69,11 +68,6 @@ def check_map_cost(
             f"than the budget of {limit:.3g}; give fewer positions or raise the budget "
             f"(--budget {math.ceil(cost / MAP_BUDGET)})"
         )
-    print(
-        f"modes: {n} positions x {len(engines)} engines = {cost} linearizations "
-        f"(budget {limit:.3g})",
-        file=sys.stderr,
-    )
     return cost
 
 
