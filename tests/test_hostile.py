@@ -145,8 +145,8 @@ def fake_design(monkeypatch, tmp_path: Path):
 
     calls: list[dict[str, Any]] = []
 
-    def design(scenario, out, engine, settings, optimize, **kw):
-        calls.append({"settings": settings, "optimize": optimize, "engine": engine, **kw})
+    def design(scenario, out, engines, settings, optimize, **kw):
+        calls.append({"settings": settings, "optimize": optimize, "engines": engines, **kw})
         path = tmp_path / "design.json"
         path.write_text(json.dumps({"ranking": {}}))
         return {"design.json": path}
@@ -159,16 +159,17 @@ def fake_design(monkeypatch, tmp_path: Path):
 @given(
     optimize=st.booleans(),
     band=st.none() | st.sampled_from(["0", "0.1", "0.49", "0.5", "-0.1", "1", "nan", "x", "inf"]),
-    jobs=st.none() | st.sampled_from(["1", "2", "0", "-1", "x"]),
-    engine=st.sampled_from(["both", "reference", "mujoco", "neither"]),
+    workers=st.none() | st.sampled_from(["1", "2", "0", "-1", "x"]),
+    engines=st.none() | st.sampled_from(["reference,mujoco", "reference", "mujoco", "neither"]),
     budget=st.none() | st.sampled_from(["2", "0", "-1", "nan", "1e3"]),
 )
 def test_design_options_are_used_or_refused(
-    fake_design, tmp_path: Path, capsys, optimize, band, jobs, engine, budget
+    fake_design, tmp_path: Path, capsys, optimize, band, workers, engines, budget
 ) -> None:
     argv = ["design", "--preset", "cycloidal-v0.01", "--out", str(tmp_path / "d")]
-    argv += ["--engine", engine] + (["--optimize"] if optimize else [])
-    for option, value in (("--optimize-band", band), ("--jobs", jobs), ("--budget", budget)):
+    argv += ["--optimize"] if optimize else []
+    options = (("--optimize-band", band), ("--workers", workers), ("--budget", budget))
+    for option, value in (*options, ("--engines", engines)):
         if value is not None:
             argv += [option, value]
     fake_design.clear()
@@ -181,16 +182,22 @@ def test_design_options_are_used_or_refused(
     ok_band = band is None or (band in ("0", "0.1", "0.49") and optimize)
     ok = (
         ok_band
-        and jobs in (None, "1", "2")
-        and engine != "neither"
+        and workers in (None, "1", "2")
+        and engines != "neither"
         and budget in (None, "2", "1e3")
     )
     if ok:
         assert status == 0 and len(fake_design) == 1, err
         call = fake_design[0]
-        assert call["optimize"] == optimize and call["engine"] == engine
+        named = {"reference": ["reference:corrected"]}.get(engines, engines)
+        expected = None if engines is None else named
+        if engines == "reference,mujoco":
+            expected = ["reference:corrected", "mujoco"]
+        elif engines == "mujoco":
+            expected = ["mujoco"]
+        assert call["optimize"] == optimize and call["engines"] == expected
         assert call["settings"].optimize_band == (float(band) if band else 0.0)
-        assert call["jobs"] == (int(jobs) if jobs else None)
+        assert call["workers"] == (int(workers) if workers else None)
         assert call["budget"] == (float(budget) if budget else 1.0)
     else:
         assert status == 2 and not fake_design
@@ -605,7 +612,7 @@ def test_a_sweep_resumes_only_into_the_same_sweep(tmp_path: Path, capsys) -> Non
     other = tmp_path / "b.toml"
     other.write_text(GRID.replace("30.0", "31.0") + '"machine.mu" = [0.05]\n')
     out = tmp_path / "o"
-    argv = ["--out", str(out), "--engine", "reference", "--no-progress", "--no-figures"]
+    argv = ["--out", str(out), "--engines", "reference", "--no-progress", "--no-figures"]
     assert main(["sweep", str(first), *argv]) == 0
     assert main(["sweep", str(first), *argv]) == 0  # the same sweep: resumed, nothing run
     assert "ran 0, skipped 1" in capsys.readouterr().out
@@ -627,7 +634,7 @@ def test_every_command_refuses_a_folder_that_is_not_its_own(
     sweep = tmp_path / "s.toml"
     sweep.write_text(GRID + '"machine.mu" = [0.05]\n')
     argv = {
-        "sweep": ["sweep", str(sweep), "--engine", "reference"],
+        "sweep": ["sweep", str(sweep), "--engines", "reference"],
         "modes": ["modes", "--preset", "cycloidal-v0.01"],
         "design": ["design", "--preset", "cycloidal-v0.01"],
         "reproduce": ["reproduce"],
@@ -646,7 +653,7 @@ def test_ctrl_c_under_a_local_cluster_prints_one_line(tmp_path: Path) -> None:
     path.write_text(GRID + '"machine.mu" = { start = 0.02, stop = 0.3, num = 40 }\n')
     out = tmp_path / "o"
     argv = [sys.executable, "-m", "feeddrive_mj.cli", "sweep", str(path), "--out", str(out)]
-    argv += ["--scheduler", "local", "--workers", "2", "--engine", "reference", "--no-progress"]
+    argv += ["--scheduler", "local", "--workers", "2", "--engines", "reference", "--no-progress"]
     proc = subprocess.Popen(
         argv,
         stderr=subprocess.PIPE,

@@ -32,8 +32,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         os.environ[engines.MUJOCO_PATH_ENV] = args.mujoco_path
     result = run(
         scenario,
-        engine=args.engine,
-        reference_variant=args.reference_variant,
+        engines=args.engines,
         budget=args.budget,
         progress=True,
     )
@@ -66,7 +65,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         args.out,
         replace=args.replace,
         video=args.video,
-        jobs=args.jobs,
+        workers=args.workers,
         sensitivity=not args.no_sensitivity,
         publish=args.publish,
     )
@@ -98,7 +97,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    result = run(scenario, engine="both", budget=args.budget, progress=True)
+    result = run(scenario, budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
@@ -129,7 +128,6 @@ def cmd_modes(args: argparse.Namespace) -> int:
     """``feeddrive modes``; returns the exit status."""
     from feeddrive_mj.runs.modes import (
         check_map_cost,
-        engine_names,
         map_positions,
         modes_map,
         summary_lines,
@@ -138,7 +136,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
-    engines = engine_names(args.engine, args.reference_variant)
+    engines = args.engines
     cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
     print(
@@ -168,7 +166,6 @@ def cmd_program(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
-    from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
     from feeddrive_mj.runs.executor import check_address, probe
     from feeddrive_mj.runs.sweep import run_sweep
@@ -180,12 +177,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 "--workers: not used with --scheduler ADDRESS (the cluster has its own)"
             )
         probe(args.scheduler)  # an address that does not answer fails before anything else
-    names = engine_registry.expand(args.engine, args.reference_variant)
     sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
     report = run_sweep(
         sweep,
         args.out,
-        names,
+        args.engines,
         workers=args.workers,
         scheduler=args.scheduler,
         keep_histories=args.keep_histories,
@@ -223,7 +219,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     check_size(args.size)
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
-    a, b = run_many(scenarios, ["mujoco"], processes=2, budget=args.budget)
+    a, b = run_many(scenarios, "mujoco", workers=2, budget=args.budget)
     facts = render_comparison(a, b, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "
@@ -244,10 +240,10 @@ def cmd_design(args: argparse.Namespace) -> int:
     written = design(
         _scenario(args),
         args.out,
-        args.engine,
+        args.engines,
         settings,
         args.optimize,
-        jobs=args.jobs,
+        workers=args.workers,
         replace=args.replace,
         budget=args.budget,
     )

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,10 +45,10 @@ DRAWN_BEST = 3
 def design(
     scenario: Scenario | str | Path,
     out: str | Path,
-    engine: str = "both",
+    engines: str | Sequence[str] | None = None,
     settings: Settings | None = None,
     optimize: bool = False,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
     progress: bool = True,
     *,
     replace: bool = False,
@@ -65,9 +66,9 @@ def design(
     """
     check_target(out, replace, DESIGN_FILES)
     doc, plan, timing = run_design(
-        scenario, engine, settings, optimize, jobs, progress, budget=budget
+        scenario, engines, settings, optimize, workers, progress, budget=budget
     )
-    return write(doc, plan, timing, Path(out), jobs, replace)
+    return write(doc, plan, timing, Path(out), workers, replace)
 
 
 def summary_lines(design_json: str | Path) -> list[str]:
@@ -136,21 +137,21 @@ def write(
     plan: Plan,
     timing: dict[str, float],
     out: Path,
-    jobs: ExecutorLike = None,
+    workers: ExecutorLike = None,
     replace: bool = False,
 ) -> dict[str, Path]:
-    """Write every output file of a finished design into ``out`` (figures drawn by ``jobs``
+    """Write every output file of a finished design into ``out`` (figures drawn by ``workers``
     worker processes): the folder is built under a temporary name and put in place complete
     (:func:`feeddrive_mj.runs.output.staged_folder`); a folder that is not empty is refused,
     or with ``replace`` replaced whole if it is a design's."""
     with staged_folder(out, replace, DESIGN_FILES) as (tmp, target):
-        _write_files(doc, plan, timing, tmp, jobs)
+        _write_files(doc, plan, timing, tmp, workers)
         names = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
     return {name: target / name for name in names}
 
 
 def _write_files(
-    doc: dict[str, Any], plan: Plan, timing: dict[str, float], out: Path, jobs: ExecutorLike
+    doc: dict[str, Any], plan: Plan, timing: dict[str, float], out: Path, workers: ExecutorLike
 ) -> None:
     """The files of :func:`write`, into the (temporary) folder ``out``."""
     wall0 = time.perf_counter()
@@ -160,7 +161,7 @@ def _write_files(
             out / f"{role}.toml", scenario_file(plan, cand, role)
         )
     doc = {**doc, "files": sorted({*written, "design.json", "design.md"})}
-    figures = _figures(doc, plan, out / "figures", jobs)
+    figures = _figures(doc, plan, out / "figures", workers)
     written.update({f"figures/{p.name}": p for p in figures})
     doc["files"] = sorted({*doc["files"], *(f"figures/{p.name}" for p in figures)})
     written["design.json"] = atomic_write_text(out / "design.json", _json(doc))
@@ -191,7 +192,7 @@ def _draw(task: _Figure) -> Path:
     return task()
 
 
-def _figures(doc: dict[str, Any], plan: Plan, folder: Path, jobs: ExecutorLike) -> list[Path]:
+def _figures(doc: dict[str, Any], plan: Plan, folder: Path, workers: ExecutorLike) -> list[Path]:
     e = doc["deciding_engine"]
     tasks = [_Figure("ranking_figure", (doc,), folder / "ranking.png")]
     if "robustness" in doc:
@@ -208,4 +209,4 @@ def _figures(doc: dict[str, Any], plan: Plan, folder: Path, jobs: ExecutorLike) 
     curves = {name: kinematics(by_name[name]) for name in drawn}
     tasks.append(_Figure("programs_figure", (curves, plan.scenario), folder / "programs.png"))
     folder.mkdir(parents=True, exist_ok=True)
-    return map_ordered(_draw, tasks, jobs)
+    return map_ordered(_draw, tasks, workers)

@@ -104,7 +104,7 @@ def run_point(task: PointTask) -> PointOutcome:
         for e in ok:
             status[e] = {"status": STATUS_ERROR, "message": one_line(exc)}
     try:
-        metrics = rows(sc, responses)
+        metrics = rows(sc, responses, engine_registry.comparison_pairs(responses))
     except Exception as exc:  # a metric that cannot be taken fails the engines it needs
         metrics = {}
         for e in responses:
@@ -213,7 +213,7 @@ class SweepReport:
 def run_sweep(
     sweep: Sweep,
     out_dir: str | Path,
-    engines: Sequence[str],
+    engines: str | Sequence[str] | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     keep_histories: bool = False,
@@ -233,7 +233,8 @@ def run_sweep(
     out_dir : path
         New or empty, or the same sweep's folder (same base and engines: its finished points
         are skipped); anything else is refused unless ``replace`` (a sweep's, replaced whole).
-    engines : registry names, e.g. ``["reference:corrected"]``
+    engines : registry names, e.g. ``["reference:corrected"]`` or ``"mujoco,reference"``
+        (:func:`feeddrive_mj.engines.select`; default both the corrected reference and MuJoCo)
     workers, scheduler
         Where the runs go (:func:`feeddrive_mj.runs.executor.open_executor`).
     keep_histories : bool
@@ -249,7 +250,7 @@ def run_sweep(
     ScenarioError
         Before anything runs: an unusable ``out_dir``, a point or the sweep beyond its budget.
     """
-    engines = tuple(engines)
+    engines = tuple(engine_registry.select(engines))
     meta = _metadata(sweep, engines)
     store = SweepStore(out_dir, engines)
     fresh = store.check_folder(meta["identity"], replace)
@@ -371,7 +372,8 @@ def fits(table: Any, axis: str, engines: Sequence[str]) -> dict[str, dict[str, A
         ]
         x = [data[axis][i] for i in keep]
         out[engine] = {
-            c: fit_power_law(x, [data[c][i] for i in keep]) for c in metric_columns(engines)
+            c: fit_power_law(x, [data[c][i] for i in keep])
+            for c in metric_columns(engine_registry.comparison_pairs(engines))
         }
     return out
 
