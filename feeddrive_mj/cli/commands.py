@@ -126,6 +126,7 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
 
 def cmd_modes(args: argparse.Namespace) -> int:
     """``feeddrive modes``; returns the exit status."""
+    from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.runs.modes import (
         check_map_cost,
         map_positions,
@@ -136,7 +137,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
-    engines = args.engines
+    engines = engine_registry.select(args.engines)
     cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
     print(
