@@ -205,6 +205,14 @@ def test_design_options_are_used_or_refused(
         assert "Traceback" not in err[0]
 
 
+def test_the_design_refuses_a_band_without_the_optimizer_in_python_too() -> None:
+    from feeddrive_mj.design.job import run_design
+    from feeddrive_mj.design.settings import Settings
+
+    with pytest.raises(ScenarioError, match=r"^optimize_band: only with optimize=True"):
+        run_design("cycloidal-v0.01", settings=Settings(optimize_band=0.1), optimize=False)
+
+
 def test_design_checks_out_before_any_run(tmp_path: Path, capsys) -> None:
     afile = tmp_path / "afile"
     afile.write_text("x")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
@@ -103,6 +104,8 @@ def run_design(
         Wall times of the batches [s] (kept out of ``doc``, whose content is deterministic).
     """
     settings = settings or Settings()
+    if settings.optimize_band and not optimize:  # it would change the numerics, silently
+        raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
     engines = tuple(engine_registry.select(engines))
