@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
@@ -27,6 +28,7 @@ from feeddrive_mj.design.confirm import (
     confirmation_section,
     confirmed_names,
 )
+from feeddrive_mj.design.cost import design_cost
 from feeddrive_mj.design.modal import coefficients, contributions, dominant_modes, modal_basis
 from feeddrive_mj.design.modal import shares as mode_shares
 from feeddrive_mj.design.plan import (
@@ -50,6 +52,11 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike, shared_pool
 from feeddrive_mj.runs.runner import resolve_scenario
 
+
+class DesignError(RuntimeError):
+    """A design that cannot rank any program on this scenario (one line saying why)."""
+
+
 Runs = Mapping[Hashable, Measured]
 
 #: The engine that ranks alone by default (the judge: the corrected reference).
@@ -63,6 +70,7 @@ class _Progress:
         from tqdm import tqdm
 
         self.bar = tqdm(desc="design runs", unit="run", file=sys.stderr, disable=not enabled)
+        self.enabled = enabled
         self.walls: dict[str, list[float]] = {}
 
     def run(self, tasks: list[Task], workers: ExecutorLike) -> dict[Hashable, Measured]:
@@ -89,8 +97,14 @@ def run_design(
     optimize: bool = False,
     workers: ExecutorLike = None,
     progress: bool = True,
+    *,
+    budget: float = 1.0,
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
+
+    ``engines`` None: the judge ranks alone and MuJoCo confirms ``settings.confirm`` of its
+    best (:mod:`.confirm`). The cost is checked before the first run (:func:`.cost.design_cost`,
+    ``budget`` its factor).
 
     Returns
     -------
@@ -102,20 +116,22 @@ def run_design(
         Wall times of the batches [s] (kept out of ``doc``, whose content is deterministic).
     """
     settings = settings or Settings()
+    if settings.optimize_band and not optimize:  # it would change the numerics, silently
+        raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
-    # None: the judge (the corrected reference) ranks alone and MuJoCo confirms a subset
     engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
     confirm = settings.confirm if engines == (JUDGE,) else 0
-    # The engines (MuJoCo, the reference's kernels and CyRK) are loaded here, before the
-    # workers of the one pool of the whole design fork, so that they inherit them.
+    # loaded before the one pool's workers fork, so that they inherit them
     for name in (*engines, *([CONFIRMING] if confirm else [])):
         engine_registry.get(name)
     bar = _Progress(progress)
     with shared_pool(workers, POOL_ITEMS) as pool:
         try:
-            doc, plan, marks = _study(sc, engines, decider, settings, optimize, confirm, pool, bar)
+            doc, plan, marks = _study(
+                sc, engines, decider, settings, optimize, confirm, budget, pool, bar
+            )
         finally:
             bar.close()
     t1, t2, t3 = marks
@@ -151,6 +167,7 @@ def _study(
     settings: Settings,
     optimize: bool,
     confirm: int,
+    budget: float,
     jobs: ExecutorLike,
     bar: _Progress,
 ) -> tuple[dict[str, Any], Plan, tuple[float, float, float]]:
@@ -158,7 +175,10 @@ def _study(
     numerics, settings and provenance), the plan and the times at the batches' ends."""
     basis = modal_basis(sc, sc.motion.s_end)
     num = numerics(sc.machine, float(basis.frequencies.min()), settings)
-    given = bar.run(given_tasks(sc, engines, num), jobs)
+    first = given_tasks(sc, engines, num)
+    confirming = (CONFIRMING, confirm + 2) if confirm else None  # top N, given, paper's best
+    design_cost(first, engines, settings, optimize, budget, bar.enabled, confirming)
+    given = bar.run(first, jobs)
     doc = _given_section(sc, engines, decider, given, basis)
     modes = tuple(Mode(**m) for m in doc["dominant_modes"])
     cands = plan_candidates(sc, modes, settings)
@@ -205,6 +225,13 @@ def _given_section(
     not_ranked = fx.set_by_effects(parts[decider])
     given = {e: runs[("given", e, FULL)].residual for e in engines}
     ranked = [n for n in RANKED if n not in not_ranked and all(given[e][n] > 0 for e in engines)]
+    if not ranked:  # nothing left for a program to change: no ranking, no dominant mode
+        causes = "; ".join(f"{n}: {why}" for n, why in not_ranked.items()) or "none moves"
+        raise DesignError(
+            f"design: no signal of {', '.join(RANKED)} is left to rank programs by: the effects "
+            f"a program does not change set each one ({causes}); lower them (machine.mu, "
+            "cutting) or design on another scenario"
+        )
     own = runs[("given", decider, names[-1] if names else FULL)]
     c = coefficients(basis, own.deviation, own.t_state, T)
     share = mode_shares(contributions(basis, c, ranked))
