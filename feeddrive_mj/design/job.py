@@ -102,9 +102,8 @@ def run_design(
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
 
-    ``engines`` None: the judge ranks alone and MuJoCo confirms ``settings.confirm`` of its
-    best (:mod:`.confirm`). The cost is checked before the first run (:func:`.cost.design_cost`,
-    ``budget`` its factor).
+    ``engines`` None: the judge ranks, MuJoCo confirms (:mod:`.confirm`). The cost is checked
+    before the first run (:func:`.cost.design_cost`, ``budget`` its factor).
 
     Returns
     -------
@@ -156,8 +155,7 @@ def run_design(
     return doc, plan, timing
 
 
-#: Items a design's one pool is opened for (enough that it has every worker asked for).
-POOL_ITEMS = 1024
+POOL_ITEMS = 1024  # items a design's one pool is opened for: it has every worker asked for
 
 
 def _study(
