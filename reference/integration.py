@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from feeddrive_reference import compiled as compiled_rhs
 from feeddrive_reference import piecewise
-from feeddrive_reference.equations import Parameters, Solved, as_printed, corrected
+from feeddrive_reference.equations import STATE_NAMES, Parameters, Solved, as_printed, corrected
 from feeddrive_reference.errata import check_fixes, check_variant
 from feeddrive_reference.piecewise import (
     DEFAULT_INTEGRATOR,
@@ -296,7 +296,7 @@ class ReferenceModel:
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)
-        out = np.empty((10, t_eval.size))
+        out = np.empty((len(STATE_NAMES), t_eval.size))
         y = self._initial_state(y0, t0)
         t = float(t0)
         t_last = float(t_eval[-1])
@@ -327,7 +327,7 @@ class ReferenceModel:
     def _initial_state(self, y0: ArrayLike, t0: float) -> np.ndarray:
         """``y0`` as a fresh float array of shape (10,), checked finite."""
         y = np.array(y0, dtype=float)
-        if y.shape != (10,) or not np.isfinite(y).all():
+        if y.shape != (len(STATE_NAMES),) or not np.isfinite(y).all():
             raise ReferenceDivergenceError(
                 f"reference ({self.variant}): scenario {self.scenario.name!r}: non-finite or "
                 f"malformed initial state at t = {t0:.6g}"
