@@ -44,6 +44,22 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "theta_B_dot": ("rate of theta_B", "rad/time"),
 }
 
+#: The servo drive's signals (docs/drive.md): a run of a scenario with ``[drive]`` has these
+#: besides :data:`SIGNALS` (CSV columns after them, in this order). There ``s, v, a`` are the
+#: table's own and ``f_P`` the screw-nut force.
+SERVO_SIGNALS: dict[str, tuple[str, str]] = {
+    "s_ref": ("the program's position of A along the base (the loops' reference)", "length"),
+    "u": ("drive coordinate: the nut's travel set by the screw's rotation", "length"),
+    "F_m": ("motor force on the drive, along the nut's travel", "force"),
+    "e": ("following error s_ref - s", "length"),
+}
+
+
+def signal_names(servo: bool) -> tuple[str, ...]:
+    """The signals of a run: :data:`SIGNALS`, and :data:`SERVO_SIGNALS` with a servo drive."""
+    return (*SIGNALS, *SERVO_SIGNALS) if servo else tuple(SIGNALS)
+
+
 #: Signals with a static equilibrium value (the deflections and the loads).
 EQUILIBRIUM_KEYS: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
 

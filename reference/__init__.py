@@ -93,6 +93,7 @@ from feeddrive_reference.integration import (
 )
 from feeddrive_reference.linear import linear_systems
 from feeddrive_reference.segments import Segment, hold_segments, program_segments
+from feeddrive_reference.servo import ServoModel, simulate_servo
 
 # SIGNALS and EQUILIBRIUM_KEYS are the contract's (one definition), re-exported for callers.
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS, EngineOutput
@@ -113,6 +114,7 @@ __all__ = [
     "ReferenceDivergenceError",
     "ReferenceModel",
     "Segment",
+    "ServoModel",
     "check_fixes",
     "hold_segments",
     "linear_modes",
@@ -223,6 +225,12 @@ def simulate(
         rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
+    if getattr(scenario, "drive", None) is not None:
+        if variant != "corrected" or fixes:
+            raise ValueError(
+                f"drive: a servo drive runs on the corrected equations only, not {variant!r}"
+            )
+        return simulate_servo(scenario, rtol, compiled=compiled)
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled)
     prog = scenario.program()
     y0 = model.static_state(prog.s_start)

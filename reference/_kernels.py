@@ -16,12 +16,13 @@ from collections.abc import Callable
 import numpy as np
 from feeddrive_reference.equations import as_printed, corrected, table_solve
 from feeddrive_reference.errata import FIX_IDS
+from feeddrive_reference.servo_equations import N_SERVO, nut_offset, servo
 from numba import njit, types
 from numba.extending import overload, register_jitable
 
 from feeddrive_mj.motion.base import Piece
 
-for _fn in (table_solve, corrected, as_printed, Piece.at):
+for _fn in (table_solve, corrected, as_printed, Piece.at, nut_offset, servo):
     register_jitable(_fn)
 
 piece_at = Piece.at
@@ -85,3 +86,23 @@ def build(source_key: str) -> tuple[Callable[..., np.ndarray], Callable[..., np.
         return first_order(y, h1dd, h3dd, h5dd, thmdd, thbdd)
 
     return rhs_corrected, rhs_as_printed
+
+
+def build_servo(source_key: str) -> Callable[..., np.ndarray]:
+    """The cached servo kernel ``servo(data, t, y)``: ``data`` a record of
+    :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,); returns ``dy/dt``, (16,),
+    as :meth:`feeddrive_reference.servo.ServoModel.rhs` builds it."""
+
+    @njit(cache=True)
+    def rhs_servo(data, t, y):
+        key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
+        d = data[0]
+        r, rd, rdd = piece_at(d, t)
+        o = servo(d, d, y, r, rd, rdd, math)
+        out = np.empty(N_SERVO)
+        out[:7] = y[7:14]
+        out[7], out[8], out[9], out[10], out[11] = o[0], o[1], o[2], o[3], o[4]
+        out[12], out[13], out[14], out[15] = o[5], o[6], o[7], o[8]
+        return out
+
+    return rhs_servo

@@ -42,8 +42,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from feeddrive_reference import equations, errata
+from feeddrive_reference import equations, errata, servo_equations
 from feeddrive_reference.equations import Parameters
+from feeddrive_reference.servo_equations import DriveParameters
 from feeddrive_reference.errata import FIX_IDS
 
 from feeddrive_mj.motion import base as motion_base
@@ -61,10 +62,25 @@ if len(set(RECORD_FIELDS)) != len(RECORD_FIELDS):  # pragma: no cover - a progra
 #: The record dtype: one float64 field per name of :data:`RECORD_FIELDS`.
 RECORD_DTYPE = np.dtype([(name, np.float64) for name in RECORD_FIELDS])
 
+#: The fields of the servo kernel's record: the machine, the piece, the drive and its loops.
+SERVO_FIELDS = (
+    *(f.name for f in fields(Parameters)),
+    *PIECE_FIELDS,
+    *(f.name for f in fields(DriveParameters)),
+)
+if len(set(SERVO_FIELDS)) != len(SERVO_FIELDS):  # pragma: no cover - a programming error
+    raise RuntimeError("feeddrive_reference.compiled: machine, piece and drive fields collide")
+
+#: The servo record dtype: one float64 field per name of :data:`SERVO_FIELDS`.
+SERVO_DTYPE = np.dtype([(name, np.float64) for name in SERVO_FIELDS])
+
 #: Hash of the other sources compiled into the kernels (module docstring, "Cache"): the
 #: equations, the motion pieces and the errata (the fix ids' order is compiled in).
 SOURCE_KEY = hashlib.sha256(
-    b"".join(Path(m.__file__).read_bytes() for m in (equations, motion_base, errata))
+    b"".join(
+        Path(m.__file__).read_bytes()
+        for m in (equations, motion_base, errata, servo_equations)
+    )
 ).hexdigest()
 
 
@@ -94,6 +110,32 @@ def segment_data(params: Parameters, piece: Piece, sigma: float) -> np.ndarray:
         rec[name] = getattr(piece, name)
     rec["sigma"] = sigma
     return rec
+
+
+def servo_data(params: Parameters, drive: DriveParameters, piece: Piece) -> np.ndarray:
+    """The record the servo kernel reads: machine, piece constants, drive; shape (1,)."""
+    rec = np.zeros(1, dtype=SERVO_DTYPE)
+    for obj in (params, drive):
+        for f in fields(obj):
+            rec[f.name] = getattr(obj, f.name)
+    for name in PIECE_FIELDS:
+        rec[name] = getattr(piece, name)
+    return rec
+
+
+def servo_kernel() -> Callable[..., np.ndarray] | None:
+    """The compiled servo right-hand side ``kernel(data, t, y)`` (16 states), or ``None``
+    without numba (:func:`kernels` says so once)."""
+    if kernels() is None:
+        return None
+    if "servo" not in _STATE:
+        from feeddrive_reference import _kernels
+
+        kern = _kernels.build_servo(SOURCE_KEY)
+        probe = np.ones(1, dtype=SERVO_DTYPE)  # all ones: every division finite
+        kern(probe, 0.0, np.zeros(servo_equations.N_SERVO))
+        _STATE["servo"] = kern
+    return _STATE["servo"]
 
 
 def fix_flags(fixes: Iterable[str]) -> np.ndarray:

@@ -99,6 +99,10 @@ class ReferenceModel:
     and every method is a pure function of its arguments.
     """
 
+    #: Length of the state vector (:data:`~feeddrive_reference.equations.STATE_NAMES`); the
+    #: servo model (:mod:`feeddrive_reference.servo`) has more.
+    n_states = 10
+
     def __init__(
         self,
         scenario: Scenario,
@@ -258,7 +262,7 @@ class ReferenceModel:
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)
-        out = np.empty((10, t_eval.size))
+        out = np.empty((self.n_states, t_eval.size))
         y = self._initial_state(y0, t0)
         t = float(t0)
         t_last = float(t_eval[-1])
@@ -286,9 +290,9 @@ class ReferenceModel:
         return out
 
     def _initial_state(self, y0: ArrayLike, t0: float) -> np.ndarray:
-        """``y0`` as a fresh float array of shape (10,), checked finite."""
+        """``y0`` as a fresh float array of shape (n_states,), checked finite."""
         y = np.array(y0, dtype=float)
-        if y.shape != (10,) or not np.isfinite(y).all():
+        if y.shape != (self.n_states,) or not np.isfinite(y).all():
             raise ReferenceDivergenceError(
                 f"reference ({self.variant}): scenario {self.scenario.name!r}: non-finite or "
                 f"malformed initial state at t = {t0:.6g}"

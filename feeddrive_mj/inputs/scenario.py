@@ -47,6 +47,7 @@ import numpy as np
 
 from feeddrive_mj.checks import ScenarioError, os_error_words
 from feeddrive_mj.inputs import toml_text, validate
+from feeddrive_mj.inputs.drive import DRIVE_FIELDS, Drive, parse_drive
 from feeddrive_mj.inputs.machine import MACHINE_FIELDS, Machine
 from feeddrive_mj.inputs.sections import (
     OUTPUT_POINTS_PER_PERIOD,
@@ -88,6 +89,8 @@ class Scenario:
     cutting: Cutting = field(default_factory=Cutting)
     units: Units = field(default_factory=Units)
     name: str = "scenario"
+    #: ``[drive]``: a servo drive (docs/drive.md); None: the paper's ideal drive.
+    drive: Drive | None = None
 
     # ---------------------------------------------------------------- derived
     def program(self) -> MotionProgram:
@@ -110,9 +113,12 @@ class Scenario:
         shorter (docs/scenario.md, "Numerical defaults").
         """
         prog = self.program_scales()
-        if prog.tau < self.fastest_period:
+        best = (self.fastest_period, self.machine.frequency_key())
+        if self.drive is not None:
+            best = min(best, drive_time_scale(self), key=lambda pair: pair[0])
+        if prog.tau < best[0]:
             return prog.tau, prog.key
-        return self.fastest_period, self.machine.frequency_key()
+        return best
 
     def output_step(self) -> float:
         """Output grid spacing [time]: the scenario's, or a 1-2-5 value near time scale / 32."""
@@ -161,7 +167,7 @@ class Scenario:
         def clean(obj) -> dict[str, Any]:
             return {k: v for k, v in dataclasses.asdict(obj).items() if v is not None}
 
-        return {
+        out = {
             "name": self.name,
             "machine": clean(self.machine),
             "motion": self.motion.to_dict(),
@@ -169,6 +175,9 @@ class Scenario:
             "simulation": clean(self.simulation),
             "units": clean(self.units),
         }
+        if self.drive is not None:
+            out["drive"] = self.drive.to_dict()
+        return out
 
     def to_toml(self) -> str:
         """The scenario as a TOML scenario file (round-trips through :func:`load_scenario`)."""
@@ -181,8 +190,34 @@ class Scenario:
                 {"frequency": f"linear mode {s.mode} at s_end (resolved)"} if s.mode else {}
                 for s in self.motion.shapers
             ]
-        tables = {s: d[s] for s in ("machine", "motion", "cutting", "simulation", "units")}
+        names = ("machine", "motion", "cutting", "simulation", "units", "drive")
+        tables = {s: d[s] for s in names if s in d}
+        if self.drive is not None:
+            comments["drive"] = {k: f"{v[0]} [{v[1]}]" for k, v in DRIVE_FIELDS.items()}
         return toml_text.document({"name": d["name"]}, tables, comments)
+
+
+def drive_time_scale(scenario: Scenario) -> tuple[float, str]:
+    """The servo drive's shortest time scale [time] and the key that sets it (docs/drive.md).
+
+    The axial mode's period ``2 pi / sqrt(k_a (1/m_d + 1/M))``; and, as ``2 pi tau`` (so that
+    a real pole of time constant tau gets the steps a period gets), the velocity loop's
+    ``m_d / K_v``, the position loop's ``1 / K_p``, the force lag ``tau_c`` and the friction's
+    ``M v_s / (mu N)`` (its slope at rest acts as a damper mu N / v_s on the table).
+    """
+    dr, mc = scenario.drive, scenario.machine
+    assert dr is not None
+    scales = [
+        (2.0 * math.pi / dr.axial_frequency(mc.M), "drive.k_a"),
+        (2.0 * math.pi * dr.m_d / dr.K_v, "drive.K_v"),
+        (2.0 * math.pi / dr.K_p, "drive.K_p"),
+    ]
+    if dr.lag:
+        scales.append((2.0 * math.pi * dr.tau_c, "drive.tau_c"))
+    load = mc.mu * (mc.M * mc.g + abs(scenario.cutting.f_cy))
+    if load > 0.0:
+        scales.append((2.0 * math.pi * mc.M * dr.friction_velocity / load, "drive.friction_velocity"))
+    return min(scales, key=lambda pair: pair[0])
 
 
 def grid_size(t_end: float, step: float) -> int:
@@ -237,8 +272,9 @@ def scenario_from_dict(
     scales = validate.loads(machine, motion, cutting)
     simulation = validate.simulation(data["simulation"], motion, scales)
     units = validate.units(data.get("units", {}))
+    drive = parse_drive(data["drive"]) if "drive" in data else None
     return Scenario(
-        machine, motion, simulation, cutting, units, validate.name(data.get("name", name))
+        machine, motion, simulation, cutting, units, validate.name(data.get("name", name)), drive
     )
 
 

@@ -24,7 +24,7 @@ from feeddrive_mj.motion import COMMON_KEYS, Family, family
 from feeddrive_mj.motion.shaper import parse_shapers
 
 #: The sections of a scenario file.
-SECTIONS = frozenset({"name", "machine", "motion", "cutting", "simulation", "units"})
+SECTIONS = frozenset({"name", "machine", "motion", "cutting", "simulation", "units", "drive"})
 REQUIRED_SECTIONS = ("machine", "motion", "simulation")
 CUTTING_KEYS = frozenset({"f_cx", "f_cy"})
 SIMULATION_KEYS = frozenset({"t_end", "output_step", "timestep", "rtol"})

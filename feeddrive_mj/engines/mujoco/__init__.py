@@ -11,6 +11,7 @@ Rooms (docs/mujoco-model.md):
 - :mod:`.linear` -- MuJoCo's own linearization of the held machine (mass matrix, force
   derivatives, the cutting point's Jacobian), with the control callback out of the way;
 - :mod:`.stepping` -- RK4 stepping onto the program's breakpoints, recording, ``simulate``;
+- :mod:`.servo` -- the servo drive's model, callback, rest state and run (docs/drive.md);
 - :mod:`.native` -- the compiled callback and stepping loop (``_native.c``), the path choice;
 - :mod:`.convergence` -- the fixed-step convergence study.
 """
@@ -21,7 +22,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from feeddrive_mj.contract import EngineOutput, LinearSystem
-from feeddrive_mj.engines.mujoco import linear, native, statics, stepping
+from feeddrive_mj.engines.mujoco import linear, native, servo, statics, stepping
 from feeddrive_mj.inputs.scenario import Scenario
 
 
@@ -38,7 +39,10 @@ class MujocoEngine:
         native.resolve()
 
     def simulate(self, scenario: Scenario) -> EngineOutput:
-        """Run the scenario (the engine contract)."""
+        """Run the scenario (the engine contract); a servo drive on its own model
+        (:mod:`.servo`)."""
+        if scenario.drive is not None:
+            return servo.simulate_servo(scenario)
         return stepping.simulate(scenario)
 
     def static_equilibrium(self, scenario: Scenario, s: float) -> dict[str, float]:

@@ -34,6 +34,7 @@ import mujoco
 import numpy as np
 
 from feeddrive_mj.engines.mujoco.callback import compile_without_callback
+from feeddrive_mj.inputs.drive import Drive
 from feeddrive_mj.inputs.scenario import Machine
 
 #: Names of the joints in the model, base first; each qpos is the paper's coordinate.
@@ -44,7 +45,10 @@ DRAWN_TENDONS = ("spring_support_left", "spring_support_right", "spring_support_
 
 #: The sites the physics reads: the thrust's transmission (``nut``, ``screw_ref``) and the
 #: cutting force's point of application (read by the control callback).
-PHYSICS_SITES = ("nut", "screw_ref", "cutting_point")
+PHYSICS_SITES = ("nut", "screw_ref", "cutting_point", "drive_nut")
+
+#: The servo model's joints (``models/servo.xml``): the machine's, then the drive coordinate.
+SERVO_JOINTS = (*JOINTS, "u")
 
 #: Visual constants: fractions of L (base, supports, cross-section) or of l (table).
 _BASE_HALF_WIDTH = 0.07  # bed and table half width [L]
@@ -87,21 +91,24 @@ def models_dir() -> Path:
     return path
 
 
-def model_path(scene: bool = False) -> Path:
-    """Path of ``models/feeddrive.xml`` (or ``models/scene.xml`` with ``scene=True``)."""
-    path = models_dir() / ("scene.xml" if scene else "feeddrive.xml")
+def model_path(scene: bool = False, servo: bool = False) -> Path:
+    """Path of ``models/feeddrive.xml`` (``models/scene.xml`` with ``scene=True``,
+    ``models/servo.xml`` with ``servo=True``)."""
+    name = "servo.xml" if servo else "scene.xml" if scene else "feeddrive.xml"
+    path = models_dir() / name
     if not path.is_file():
         raise ModelFileError(f"{path}: MuJoCo model not found")
     return path
 
 
-def load_spec(scene: bool = False) -> mujoco.MjSpec:
-    """The checked-in model as an ``MjSpec`` (the paper's machine), machine or scene."""
-    return mujoco.MjSpec.from_file(str(model_path(scene)))
+def load_spec(scene: bool = False, servo: bool = False) -> mujoco.MjSpec:
+    """The checked-in model as an ``MjSpec`` (the paper's machine), machine or scene, or the
+    machine with the servo drive of ``models/servo.xml``."""
+    return mujoco.MjSpec.from_file(str(model_path(scene, servo)))
 
 
 def build_model(
-    machine: Machine, scene: bool = False, physics_only: bool = False
+    machine: Machine, scene: bool = False, physics_only: bool = False, drive: Drive | None = None
 ) -> mujoco.MjModel:
     """Compile the model for ``machine``.
 
@@ -114,9 +121,14 @@ def build_model(
     physics_only : bool
         Strip everything that only draws or observes (:func:`strip_to_physics`): the model the
         runs step. The dynamics are bit-identical (``tests/test_model.py``).
+    drive : Drive, optional
+        A servo drive: the model of ``models/servo.xml`` with its numbers
+        (:func:`apply_drive`; not with ``scene``).
     """
-    spec = load_spec(scene)
+    spec = load_spec(scene, servo=drive is not None)
     apply_machine(spec, machine)
+    if drive is not None:
+        apply_drive(spec, machine, drive)
     if physics_only:
         strip_to_physics(spec)
     return compile_without_callback(spec)  # compiles even while a run's callback is installed
@@ -352,6 +364,54 @@ def apply_machine(spec: mujoco.MjSpec, machine: Machine) -> mujoco.MjSpec:
         spec.stat.center = other["stat_center"]
         spec.stat.extent = other["stat_extent"]
     return spec
+
+
+def apply_drive(spec: mujoco.MjSpec, machine: Machine, drive: Drive) -> mujoco.MjSpec:
+    """Set the servo drive's numbers of ``models/servo.xml`` by element name (docs/drive.md).
+
+    Removes the ideal drive's actuator ``thrust`` (and its sensor), and the actuator
+    ``velocity_integral`` of a drive without ``T_i``; the motor becomes a first-order filter
+    (its activation F_m, time constant ``tau_c``) with a force lag. Modifies ``spec`` in place.
+    """
+    z_nut = machine.H - machine.H_P
+    for name in ("thrust_force",):
+        if spec.sensor(name) is not None:
+            spec.delete(spec.sensor(name))
+    if spec.actuator("thrust") is not None:
+        spec.delete(spec.actuator("thrust"))
+    body = spec.body("drive")
+    body.pos = [0.0, 0.0, z_nut]
+    body.explicitinertial = True
+    body.mass = drive.m_d
+    body.ipos = [0.0, 0.0, 0.0]
+    body.inertia = [drive.m_d * (_DRIVE_CUBE * machine.L) ** 2 / 6.0] * 3
+    spec.joint("u").damping = [drive.c_d, 0.0, 0.0]
+    spec.site("drive_nut").pos = [machine.a, 0.0, 0.0]
+    if spec.geom("drive_collar") is not None:
+        spec.geom("drive_collar").pos = [machine.a, 0.0, 0.0]
+    bias = np.zeros(10)
+    bias[1], bias[2] = -drive.k_a, -drive.c_a
+    spec.actuator("screw_nut").biasprm = bias
+    motor = spec.actuator("motor")
+    if drive.lag:
+        motor.dyntype = mujoco.mjtDyn.mjDYN_FILTER
+        dyn = np.zeros(10)
+        dyn[0] = drive.tau_c
+        motor.dynprm = dyn
+    if not drive.integral:
+        spec.delete(spec.actuator("velocity_integral"))
+    home = spec.key("home")
+    order = _joint_order(spec)
+    qpos = np.zeros(len(order))
+    qpos[order.index("s")] = qpos[order.index("u")] = (machine.L - machine.l) / 2.0
+    home.qpos = qpos
+    home.ctrl = np.zeros(len(spec.actuators))
+    home.act = np.zeros(sum(1 for a in spec.actuators if a.dyntype != mujoco.mjtDyn.mjDYN_NONE))
+    return spec
+
+
+#: The drive body's drawn size, for its (inert) rotational inertia: a cube of this side [L].
+_DRIVE_CUBE = 0.1
 
 
 def _joint_order(spec: mujoco.MjSpec) -> list[str]:

@@ -120,7 +120,8 @@ def run(
     """
     m, d = engine.model, engine.data
     n_out = len(times)
-    rec = np.empty((n_out, m.nq + m.nv + 3))
+    # a servo engine (engines/mujoco/servo.py) records its own columns
+    rec = np.empty((n_out, getattr(engine, "record_width", m.nq + m.nv + 3)))
     if engine.native is not None and not diagnostics:  # the same loop, compiled
         n_steps, n_split, failed = engine.native.run(times, substeps, events or [], rec)
         if failed >= 0:
@@ -133,7 +134,9 @@ def run(
     m.opt.timestep = h
     queue = [*(events or ()), (-1, 0, None, 0)]  # sentinel
     diag = _Diagnostics(engine, n_out) if diagnostics else None
-    record = _recorder(engine, rec, diag)
+    record = engine.recorder(rec, diag) if hasattr(engine, "recorder") else _recorder(
+        engine, rec, diag
+    )
     fwd, rk4 = mujoco.mj_forward, mujoco.mj_RungeKutta
     ev, next_step = 0, queue[0][0]
     n_steps = n_split = 0
