@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.contract import SIGNALS, EngineOutput
+from feeddrive_mj.contract import SERVO_SIGNALS, SIGNALS, EngineOutput, signal_names
 from feeddrive_mj.inputs.scenario import Units
 from feeddrive_mj.provenance import atomic_write_bytes
 
@@ -70,7 +70,8 @@ class Response:
     @classmethod
     def from_engine(cls, engine: str, out: EngineOutput, units: Units) -> Response:
         """Wrap an engine's plain output dict (docs/architecture.md)."""
-        signals = {k: np.asarray(out["signals"][k], dtype=float) for k in SIGNALS}
+        servo = all(k in out["signals"] for k in SERVO_SIGNALS)
+        signals = {k: np.asarray(out["signals"][k], dtype=float) for k in signal_names(servo)}
         return cls(
             engine=engine,
             time=np.asarray(out["t"], dtype=float),
@@ -84,11 +85,21 @@ class Response:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]
 
+    @property
+    def servo(self) -> bool:
+        """Whether the response is a servo drive's (it has :data:`SERVO_SIGNALS`)."""
+        return all(k in self.signals for k in SERVO_SIGNALS)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The response's signals in CSV order (:func:`feeddrive_mj.contract.signal_names`)."""
+        return signal_names(self.servo)
+
     def unit(self, name: str) -> str:
         """Unit label of a signal, or of ``t``."""
         if name == "t":
             return self.units.time
-        return unit_label(SIGNALS[name][1], self.units)
+        return unit_label({**SIGNALS, **SERVO_SIGNALS}[name][1], self.units)
 
     # ------------------------------------------------------------------ output
     def csv_bytes(self) -> bytes:
@@ -101,8 +112,8 @@ class Response:
         import pyarrow as pa
         import pyarrow.csv as pa_csv
 
-        names = ["t", *SIGNALS]
-        cols = [self.time, *(self.signals[k] for k in SIGNALS)]
+        names = ["t", *self.names]
+        cols = [self.time, *(self.signals[k] for k in self.names)]
         table = pa.table(
             {n: np.asarray(c, dtype=np.float64) for n, c in zip(names, cols, strict=True)}
         )
@@ -128,7 +139,8 @@ class Response:
         missing = [k for k in ("t", *SIGNALS) if k not in cols]
         if missing:
             raise ValueError(f"{path}: missing column {missing[0]!r}")
-        return cls(engine, cols["t"], {k: cols[k] for k in SIGNALS}, units or Units())
+        names = signal_names(all(k in cols for k in SERVO_SIGNALS))
+        return cls(engine, cols["t"], {k: cols[k] for k in names}, units or Units())
 
 
 def csv_name(engine: str) -> str:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
+from feeddrive_mj.contract import EQUILIBRIUM_KEYS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.results import Response
 
@@ -46,7 +46,7 @@ def baseline(resp: Response, name: str, window: str, scenario: Scenario) -> floa
     if name in EQUILIBRIUM_KEYS:
         eq = resp.equilibrium_start if motion else resp.equilibrium_end
         return float(eq[name])
-    if name == "s":
+    if name in ("s", "s_ref", "u"):
         return scenario.motion.s_start if motion else scenario.motion.s_end
     return 0.0
 
@@ -55,7 +55,7 @@ def peaks(resp: Response, scenario: Scenario) -> dict[str, dict[str, dict[str, f
     """Peak amplitude and its time, per signal and window."""
     masks = window_masks(resp.time, scenario)
     out: dict[str, dict[str, dict[str, float]]] = {}
-    for name in SIGNALS:
+    for name in resp.names:
         x = resp.signals[name]
         per = {}
         for w, mask in masks.items():
@@ -87,7 +87,7 @@ def agreement(x: Response, ref: Response, scenario: Scenario) -> dict[str, Any]:
         raise ValueError(f"{x.engine} and {ref.engine} are not on the same time grid")
     px, pr = peaks(x, scenario), peaks(ref, scenario)
     out: dict[str, Any] = {}
-    for name in SIGNALS:
+    for name in x.names:
         out[name] = {
             "nrmse": nrmse(x.signals[name], ref.signals[name]),
             "peak_error": {

@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT, agreement, peaks, tracking_error
+from feeddrive_mj.analysis.servo import servo_metrics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
@@ -25,8 +26,14 @@ def comparison_pairs(names: Sequence[str]) -> list[tuple[str, str]]:
     return pairs
 
 
-def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str, Any]:
-    """The content of summary.json: peaks per engine, agreement, parameters, provenance."""
+def summarize(
+    scenario: Scenario,
+    responses: Mapping[str, Response],
+    settle_tolerance: float | None = None,
+) -> dict[str, Any]:
+    """The content of summary.json: peaks per engine, agreement, parameters, provenance; with
+    a servo drive also each engine's ``servo`` block (:mod:`feeddrive_mj.analysis.servo`,
+    ``settle_tolerance`` a fraction of the travel)."""
     sc = scenario
     T = sc.motion.T
     engines = {}
@@ -37,6 +44,8 @@ def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str
             "equilibrium_end": resp.equilibrium_end,
             "info": resp.info,
         }
+        if resp.servo:
+            engines[name]["servo"] = servo_metrics(resp, sc, settle_tolerance)
     agree = {
         f"{a} vs {b}": agreement(responses[a], responses[b], sc)
         for a, b in comparison_pairs(list(responses))
@@ -52,7 +61,7 @@ def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str
         "engines": engines,
         "agreement": agree,
     }
-    if "mujoco" in responses:
+    if "mujoco" in responses and not responses["mujoco"].servo:
         out["tracking_error"] = tracking_error(responses["mujoco"], sc)
     out["parameters"] = sc.to_dict()
     out["provenance"] = provenance()

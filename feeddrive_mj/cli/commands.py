@@ -37,6 +37,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         budget=args.budget,
         progress=True,
     )
+    result.settle_tolerance = args.settle_tolerance
     written = result.write(args.out, plot=not args.no_plot, replace=args.replace)
     for name, dt in result.timings.items():
         print(f"{result.scenario.name}: {name} {dt:.2f} s")

@@ -96,6 +96,13 @@ def _run(sub) -> None:
     )
     p.add_argument("--no-plot", action="store_true", help="skip response.png")
     p.add_argument(
+        "--settle-tolerance",
+        type=_positive_float,
+        default=None,
+        metavar="X",
+        help="a servo drive's settling band, a fraction of the travel (default 1e-3)",
+    )
+    p.add_argument(
         "--mujoco-path",
         choices=engines.MUJOCO_PATHS,
         default=None,

@@ -102,6 +102,8 @@ class Preset:
     source: str = "Paper"
     #: The reference's tolerance, where the default is not enough (with its reason), or None.
     rtol: tuple[float, str] | None = None
+    #: A ``[drive]`` table (docs/drive.md), or empty: the paper's ideal drive.
+    drive_toml: str = ""
 
     def toml(self) -> str:
         """The preset as a scenario file."""
@@ -111,6 +113,7 @@ class Preset:
             f"[cutting]            # {self.cutting_comment}\nf_cx = 0.0\nf_cy = 0.0\n\n"
             f"[simulation]         # {self.window_comment}\n"
             f"t_end = {self.t_end!r}\n{self._rtol_line()}\n{self.units_toml}"
+            + (f"\n{self.drive_toml}" if self.drive_toml else "")
         )
 
     def _rtol_line(self) -> str:
@@ -289,6 +292,81 @@ _PROGRAMS = (
 PRESETS.update({p.name: p for p in _PROGRAMS})
 #: The presets of the programs beyond the paper (tests/test_program_agreement.py runs them).
 PROGRAM_PRESETS: tuple[str, ...] = tuple(p.name for p in _PROGRAMS)
+
+
+#: The paper's machine with a servo drive whose axial mode (38 rad/time on the loop) lies above
+#: the table's pitch (21.7): docs/drive.md, "The preset servo-v0.01", gives each value's reason.
+SERVO_V001_DRIVE_TOML = """\
+[drive]              # a servo drive on the paper's machine (docs/drive.md, "servo-v0.01")
+type = "servo"
+k_a = 50.0           # axial stiffness: sqrt(k_a (1/m_d + 1/M)) = 36.5 > 21.7 (table pitch)
+c_a = 0.05           # 2.6 % of critical for that mode, 0.05 / (2 sqrt(k_a m_d M / (m_d + M)))
+m_d = 0.1            # drive inertia at the nut, 1.7 M (a screw of short lead on a large motor)
+c_d = 0.0            # no viscous drag in the drive
+feedback = "motor"   # rotary encoder, y = u (semi-closed loop, the common case)
+K_p = 1.0            # position gain: 1/K_p = 1, a fiftieth of the move time T = 80
+K_v = 1.0            # velocity gain: velocity bandwidth K_v / (M + m_d) = 6.25 > 6 K_p
+T_i = 3.0            # integral time: corner 1/T_i = 0.33, well below the velocity bandwidth
+tau_c = 0.0          # ideal force loop
+k_vff = 1.0          # full velocity feedforward
+k_aff = 0.0          # no acceleration feedforward
+friction_velocity = 1e-4  # v_s: 1 % of v_max = 0.01
+"""
+
+#: A real-size ball-screw axis in SI on the SI machine: docs/drive.md, "The preset
+#: si-servo-axis", gives the sources and the arithmetic of each value.
+SI_SERVO_DRIVE_TOML = """\
+[drive]              # a ball-screw axis in SI (docs/drive.md, "si-servo-axis")
+type = "servo"
+k_a = 1.8e8          # N/m; screw 2.9e8 (root 35 mm, 0.7 m) in series with nut and bearing 1e9 each
+c_a = 6600.0         # N s/m; 2 % of critical for the axial mode (173 Hz)
+m_d = 622.0          # kg; J (2 pi / lead)^2: J = 6.3e-3 kg m^2 (motor, coupling, screw), lead 20 mm
+c_d = 490.0          # N s/m; B (2 pi / lead)^2, B = 5e-3 N m s/rad
+feedback = "motor"   # rotary encoder (semi-closed loop)
+K_p = 30.0           # 1/s; position gain ("Kv factor" 1.8 m/min per mm)
+K_v = 2.07e5         # N s/m; velocity bandwidth 40 Hz: 2 pi 40 (M + m_d)
+T_i = 0.01           # s; integral corner 100 rad/s (16 Hz)
+tau_c = 1.6e-4       # s; current loop of 1 kHz bandwidth
+k_vff = 1.0          # full velocity feedforward
+k_aff = 1.0          # full acceleration feedforward, mass M + m_d
+friction_velocity = 1e-3  # m/s; v_s: 0.1 % of the peak speed 1 m/s
+"""
+
+#: The servo drive's presets (docs/drive.md): the paper's program and the SI axis, driven.
+_SERVO = (
+    Preset(
+        "servo-v0.01",
+        "servo drive on the paper's machine and program (docs/drive.md)",
+        "The paper's baseline (cycloidal, v_max = 0.01, T = 80) driven by a servo drive: "
+        "screw-nut spring, drive inertia, P position and PI velocity loops.",
+        _cyc(0.01, 80.0),
+        120.0,
+        paper=False,
+        source=_BEYOND,
+        drive_toml=SERVO_V001_DRIVE_TOML,
+    ),
+    Preset(
+        "si-servo-axis",
+        "an SI ball-screw axis, values from published orders of magnitude (docs/drive.md)",
+        "The SI high-speed axis (0.5 m at up to 1 m/s in 1 s) driven by a real-size servo "
+        "drive: 20 mm lead screw, 173 Hz axial mode, 40 Hz velocity loop.",
+        'profile = "cycloidal"  # eq 29\n'
+        "s_start = 0.2        # m\n"
+        "s_end = 0.7          # m\n"
+        "v_max = 1.0          # m/s (60 m/min): T = 1 s\n",
+        1.3,
+        machine_toml=SI_MACHINE_TOML,
+        units_toml=_SI_UNITS_TOML,
+        paper=False,
+        cutting_comment="no cutting force",
+        window_comment="0.3 s after the stop",
+        source=_BEYOND,
+        drive_toml=SI_SERVO_DRIVE_TOML,
+    ),
+)
+PRESETS.update({p.name: p for p in _SERVO})
+#: The presets with a servo drive.
+SERVO_PRESETS: tuple[str, ...] = tuple(p.name for p in _SERVO)
 
 
 def preset(name: str) -> Scenario:

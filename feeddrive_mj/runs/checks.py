@@ -5,7 +5,9 @@ After every run (docs/reliability.md, "After a run"):
 - every signal of every engine is finite;
 - no deflection (h1, h3, h5, and L times theta_M, theta_B) exceeds ``DEFLECTION_BOUND * L``:
   beyond it the run has left what the model describes (it diverged);
-- MuJoCo followed its program: ``max |s - s_program| <= TRACKING_BOUND * D``, D the travel;
+- MuJoCo followed its program: ``max |s - s_program| <= TRACKING_BOUND * D``, D the travel
+  (the ideal drive; with a servo drive the following error is the physics, and the check is
+  that it stays below ``DEFLECTION_BOUND * L``: beyond that the loop diverged);
 - MuJoCo and the corrected reference agree: the NRMSE of the five deflections taken together
   (:func:`deflection_nrmse`) is at most ``AGREEMENT_BOUND``.
 
@@ -75,7 +77,7 @@ def check_result(result: RunResult) -> None:
     L = sc.machine.L
     key = responsible_key(sc)
     for name, resp in result.responses.items():
-        for signal in SIGNALS:
+        for signal in resp.names:
             bad = ~np.isfinite(resp.signals[signal])
             if bad.any():
                 t = float(resp.time[int(np.argmax(bad))])
@@ -88,7 +90,10 @@ def check_result(result: RunResult) -> None:
                 f"{key}: {name} diverged: {list(DEFLECTIONS)[k]} reached {worst / L:.3g} L at "
                 f"t = {float(resp.time[i]):.6g}, beyond {DEFLECTION_BOUND:g} L"
             )
-    if "mujoco" in result.responses:
+    servo = sc.drive is not None
+    if servo:
+        _check_following_error(result, sc.time_scale()[1])
+    if "mujoco" in result.responses and not servo:
         travel = abs(sc.motion.s_end - sc.motion.s_start)
         err = tracking_error(result.responses["mujoco"], sc)["max_abs"] / travel
         if not err <= TRACKING_BOUND:
@@ -97,10 +102,25 @@ def check_result(result: RunResult) -> None:
                 f"travel > {TRACKING_BOUND:g} (time step {sc.timestep():.3g}, the program's "
                 f"shortest time scale {sc.program_scales().tau:.3g})"
             )
+    if "mujoco" in result.responses:
         ref = result.responses.get("reference:corrected")
         nrmse = None if ref is None else deflection_nrmse(result.responses["mujoco"], ref, L)
         if nrmse is not None and not nrmse <= AGREEMENT_BOUND:
             raise RunCheckError(
                 f"{key}: MuJoCo and the corrected reference disagree: deflection NRMSE "
                 f"{nrmse:.3g} > {AGREEMENT_BOUND:g} (time step {sc.timestep():.3g})"
+            )
+
+
+def _check_following_error(result: RunResult, key: str) -> None:
+    """A servo run's following error stays below ``DEFLECTION_BOUND * L``: beyond it the
+    closed loop diverged (the table would have left the base)."""
+    L = result.scenario.machine.L
+    for name, resp in result.responses.items():
+        e = np.abs(resp.signals["e"])
+        i = int(np.argmax(e))
+        if not e[i] <= DEFLECTION_BOUND * L:
+            raise RunCheckError(
+                f"{key}: {name} diverged: the following error reached {e[i] / L:.3g} L at "
+                f"t = {float(resp.time[i]):.6g}, beyond {DEFLECTION_BOUND:g} L"
             )

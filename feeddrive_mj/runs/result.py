@@ -41,6 +41,9 @@ class RunResult:
     scenario: Scenario
     responses: dict[str, Response]
     timings: dict[str, float] = field(default_factory=dict)
+    #: A servo drive's settling tolerance, a fraction of the travel (``--settle-tolerance``);
+    #: None: :data:`feeddrive_mj.analysis.servo.SETTLE_TOLERANCE`.
+    settle_tolerance: float | None = None
 
     @property
     def mujoco(self) -> Response:
@@ -57,7 +60,7 @@ class RunResult:
 
     def summary(self) -> dict[str, Any]:
         """summary.json content: peaks per engine and signal, agreement, parameters, versions."""
-        return summarize(self.scenario, self.responses)
+        return summarize(self.scenario, self.responses, self.settle_tolerance)
 
     def write(
         self, out_dir: str | Path, plot: bool = True, replace: bool = False

@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.engines.stability import check_stability
 from feeddrive_mj.inputs.presets import PRESETS, preset
 from feeddrive_mj.inputs.scenario import Scenario, ScenarioError, load_scenario
 from feeddrive_mj.results import Response
@@ -121,6 +122,9 @@ def run_groups(
     """
     # every engine and the analysis see the same program: modes resolved once, here
     grouped = [([engine_registry.resolve(sc) for sc in scs], list(engs)) for scs, engs in groups]
+    for scs, _ in grouped:
+        for sc in scs:  # a servo drive's closed loop: stable at both ends, before anything runs
+            check_stability(sc)
     if any(not engs for _, engs in grouped):
         raise ScenarioError("engine: give at least one engine to run")
     for name in dict.fromkeys(e for _, engs in grouped for e in engs):
