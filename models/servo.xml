@@ -30,7 +30,7 @@
            (docs/drive.md) [m]. The drive only translates, so its rotational inertia never
            enters the dynamics: isotropic, that of a cube of side 0.1 L (physically
            realizable). -->
-      <inertial pos="0 0 0" mass="0.1" diaginertia="0.000166667 0.000166667 0.000166667"/>
+      <inertial pos="0 0 0" mass="0.1" diaginertia="1.6666666666666666e-4 1.6666666666666666e-4 1.6666666666666666e-4"/>
       <!-- c_d = 0: viscous drag of the drive, servo-v0.01 [k2 sqrt(m/k2)] -->
       <joint name="u" type="slide" axis="1 0 0" damping="0"/>
       <!-- The nut's seat on the drive: at a = 0.1 along x (Section 3) [L], so that it meets the
