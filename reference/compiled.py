@@ -44,8 +44,8 @@ from typing import Any
 import numpy as np
 from feeddrive_reference import equations, errata, servo_equations
 from feeddrive_reference.equations import Parameters
-from feeddrive_reference.servo_equations import DriveParameters
 from feeddrive_reference.errata import FIX_IDS
+from feeddrive_reference.servo_equations import DriveParameters
 
 from feeddrive_mj.motion import base as motion_base
 from feeddrive_mj.motion.base import Piece
@@ -78,8 +78,7 @@ SERVO_DTYPE = np.dtype([(name, np.float64) for name in SERVO_FIELDS])
 #: equations, the motion pieces and the errata (the fix ids' order is compiled in).
 SOURCE_KEY = hashlib.sha256(
     b"".join(
-        Path(m.__file__).read_bytes()
-        for m in (equations, motion_base, errata, servo_equations)
+        Path(m.__file__).read_bytes() for m in (equations, motion_base, errata, servo_equations)
     )
 ).hexdigest()
 

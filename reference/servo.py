@@ -26,8 +26,8 @@ from feeddrive_reference.servo_equations import (
     FM,
     N_SERVO,
     SERVO_STATE_NAMES,
-    Z,
     DriveParameters,
+    Z,
     nut_offset,
     servo,
 )

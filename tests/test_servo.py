@@ -121,7 +121,9 @@ def test_drive_round_trips_and_is_absent_from_ideal_scenarios() -> None:
     assert "T_i" not in no_integral.to_dict()["drive"] and not no_integral.drive.integral
     assert "[drive]" in sc.to_toml()
     ideal = preset("cycloidal-v0.01")
-    assert ideal.drive is None and "drive" not in ideal.to_dict() and "[drive]" not in ideal.to_toml()
+    assert (
+        ideal.drive is None and "drive" not in ideal.to_dict() and "[drive]" not in ideal.to_toml()
+    )
 
 
 def test_time_step_resolves_the_drive() -> None:

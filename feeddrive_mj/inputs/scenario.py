@@ -216,7 +216,9 @@ def drive_time_scale(scenario: Scenario) -> tuple[float, str]:
         scales.append((2.0 * math.pi * dr.tau_c, "drive.tau_c"))
     load = mc.mu * (mc.M * mc.g + abs(scenario.cutting.f_cy))
     if load > 0.0:
-        scales.append((2.0 * math.pi * mc.M * dr.friction_velocity / load, "drive.friction_velocity"))
+        scales.append(
+            (2.0 * math.pi * mc.M * dr.friction_velocity / load, "drive.friction_velocity")
+        )
     return min(scales, key=lambda pair: pair[0])
 
 

@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from feeddrive_mj.analysis.metrics import tracking_error
-from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.inputs.timescales import DEFLECTION_BOUND
 from feeddrive_mj.results import Response

@@ -169,7 +169,9 @@ class ServoEngine:
         for i in range(m.nu):
             adr = int(m.actuator_actadr[i])
             if adr >= 0:  # z (integral): a force change k_a 1e-6 L; F_m: the same force
-                steps[m.nq + adr] = 1e-6 * L * dr.k_a * (dr.T_i / dr.K_v if i == self.i_integral else 1.0)
+                steps[m.nq + adr] = (
+                    1e-6 * L * dr.k_a * (dr.T_i / dr.K_v if i == self.i_integral else 1.0)
+                )
         nq = m.nq
 
         def residual(x: np.ndarray) -> np.ndarray:

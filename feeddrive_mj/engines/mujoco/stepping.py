@@ -134,8 +134,8 @@ def run(
     m.opt.timestep = h
     queue = [*(events or ()), (-1, 0, None, 0)]  # sentinel
     diag = _Diagnostics(engine, n_out) if diagnostics else None
-    record = engine.recorder(rec, diag) if hasattr(engine, "recorder") else _recorder(
-        engine, rec, diag
+    record = (
+        engine.recorder(rec, diag) if hasattr(engine, "recorder") else _recorder(engine, rec, diag)
     )
     fwd, rk4 = mujoco.mj_forward, mujoco.mj_RungeKutta
     ev, next_step = 0, queue[0][0]
