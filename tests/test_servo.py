@@ -233,7 +233,7 @@ def test_engines_agree_on_a_short_move(variant: str) -> None:
 
 
 PROGRAMS = {
-    "cycloidal-forward": {"s_end": 0.6, "duration": 10.0},
+    "cycloidal-forward": {"s_start": 0.4, "s_end": 0.6, "duration": 10.0},
     "cycloidal-reverse": {"s_start": 0.6, "s_end": 0.4, "duration": 10.0},
     "polynomial7-reverse": {
         "profile": "polynomial", "s_start": 0.7, "s_end": 0.45, "order": 7, "v_max": 0.03,

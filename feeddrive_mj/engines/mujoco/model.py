@@ -45,7 +45,9 @@ DRAWN_TENDONS = ("spring_support_left", "spring_support_right", "spring_support_
 
 #: The sites the physics reads: the thrust's transmission (``nut``, ``screw_ref``) and the
 #: cutting force's point of application (read by the control callback).
-PHYSICS_SITES = ("nut", "screw_ref", "cutting_point", "drive_nut")
+PHYSICS_SITES = ("nut", "screw_ref", "cutting_point")
+#: The servo model's physics site besides those: the screw-nut spring's end on the drive.
+SERVO_SITES = ("drive_nut",)
 
 #: The servo model's joints (``models/servo.xml``): the machine's, then the drive coordinate.
 SERVO_JOINTS = (*JOINTS, "u")
@@ -136,7 +138,7 @@ def build_model(
 
 def strip_to_physics(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     """Delete the elements that do not act: geoms, the drawing tendons, sensors, cameras,
-    lights, materials and every site but :data:`PHYSICS_SITES`.
+    lights, materials and every site but :data:`PHYSICS_SITES` (and the servo model's :data:`SERVO_SITES`).
 
     Geoms have no mass and no contacts, the drawing tendons no stiffness, damping or limit, so
     the dynamics are unchanged; MuJoCo no longer computes their positions and sensor values at
@@ -149,7 +151,7 @@ def strip_to_physics(spec: mujoco.MjSpec) -> mujoco.MjSpec:
         *(spec.tendon(name) for name in DRAWN_TENDONS),
         *spec.cameras,
         *spec.lights,
-        *(site for site in spec.sites if site.name not in PHYSICS_SITES),
+        *(site for site in spec.sites if site.name not in (*PHYSICS_SITES, *SERVO_SITES)),
         *spec.materials,
     ]:
         spec.delete(element)
