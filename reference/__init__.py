@@ -186,8 +186,7 @@ def simulate(
 ) -> EngineOutput:
     """Run the reference on a scenario: the engine contract of :mod:`feeddrive_mj.contract`.
 
-    Starts from the static equilibrium at ``s_start`` and integrates piecewise between the
-    program's breakpoints with DOP853.
+    From the static equilibrium at ``s_start``, piecewise between breakpoints with DOP853.
 
     Parameters
     ----------
@@ -218,19 +217,15 @@ def simulate(
     ReferenceDivergenceError
         If the integration fails or the state becomes non-finite.
     ValueError
-        Unknown variant or fix id, fixes with ``variant="corrected"``, or an ``rtol`` below
-        ``100 eps`` (which SciPy would replace).
+        Unknown variant or fix id, fixes with ``variant="corrected"`` (or a servo drive),
+        or an ``rtol`` below ``100 eps`` (which SciPy would replace).
     """
     if rtol is None:
-        rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
+        rtol = DEFAULT_RTOL if scenario.simulation.rtol is None else scenario.simulation.rtol
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
-    if getattr(scenario, "drive", None) is not None:
-        if variant != "corrected" or fixes:
-            raise ValueError(
-                f"drive: a servo drive runs on the corrected equations only, not {variant!r}"
-            )
-        return simulate_servo(scenario, rtol, compiled=compiled)
+    if getattr(scenario, "drive", None) is not None:  # docs/drive.md
+        return _simulate_servo(scenario, variant, fixes, rtol, compiled)
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled)
     prog = scenario.program()
     y0 = model.static_state(prog.s_start)
@@ -262,6 +257,21 @@ def simulate(
         "equilibrium_end": eq_end,
         "info": info,
     }
+
+
+def _simulate_servo(
+    scenario: Scenario,
+    variant: str,
+    fixes: Iterable[str] | None,
+    rtol: float,
+    compiled: bool | None,
+) -> EngineOutput:
+    """A servo drive's run: the corrected equations only."""
+    if variant != "corrected" or fixes:
+        raise ValueError(
+            f"drive: a servo drive runs on the corrected equations only, not {variant!r}"
+        )
+    return simulate_servo(scenario, rtol, compiled=compiled)
 
 
 def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:

@@ -5,11 +5,13 @@
    settling time, and the change of the residual vibration (the after-stop peaks of h1, h3, h5
    and the deflections' NRMSE against the ideal run).
 2. ``limits``: the servo run approaches the ideal drive's as the drive stiffens. With
-   ``lam`` = 1, 2, 4, 8: k_a and K_v times lam^2, K_p times lam, T_i over lam, v_s over lam
-   (the loop's poles and the axial mode move out by lam), full feedforward; the following
-   error and the deflections' NRMSE against the ideal run, with the power law they fall by.
+   ``lam`` = 1, 2, 4, 8: k_a times lam^2, K_p, K_v and c_a times lam, T_i and v_s over
+   lam (the loop's poles and the axial mode move out by lam, their damping ratios stay), full
+   feedforward; the following error and the deflections' NRMSE against the ideal run, with
+   the power law they fall by; for the motor feedback and for the table feedback.
 
-Usage: ``python scripts/servo_study.py [idealisation|limits]`` (both by default); prints
+Usage: ``python scripts/servo_study.py [idealisation|limits-motor|limits-table]`` (all by
+default); prints
 Markdown tables. Runs the reference only (compiled right-hand side).
 """
 
@@ -20,7 +22,7 @@ import sys
 import feeddrive_reference as fr
 import numpy as np
 
-from feeddrive_mj.analysis.metrics import peaks
+from feeddrive_mj.analysis.metrics import nrmse, peaks
 from feeddrive_mj.analysis.servo import servo_metrics
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
@@ -42,8 +44,10 @@ def _with_drive(name: str, drive: dict):
 
 def idealisation() -> None:
     drive = preset("servo-v0.01").drive.to_dict()
-    print("| program | max e in motion / D | e at stop / D | settling (1e-3 D) | "
-          "after-stop peak h1, h3, h5: servo / ideal | deflection NRMSE vs ideal |")
+    print(
+        "| program | max e in motion / D | e at stop / D | settling (1e-3 D) | "
+        "after-stop peak h1, h3, h5: servo / ideal | deflection NRMSE vs ideal |"
+    )
     print("|---|---|---|---|---|---|")
     for name in PAPER_PRESETS:
         ideal = preset(name)
@@ -65,19 +69,23 @@ def idealisation() -> None:
         )
 
 
-def limits() -> None:
+def limits(feedback: str) -> None:
     base = preset("servo-v0.01").drive.to_dict()
+    if feedback == "table":  # the stable table-feedback drive of tests/test_servo.py
+        base.update(feedback="table", K_v=0.5, c_a=0.2)
     ideal = preset("cycloidal-v0.04").replace(simulation={"t_end": 30.0})
     ri = _response(ideal)
     travel = abs(ideal.motion.s_end - ideal.motion.s_start)
     rows = []
-    print("| lam | max e / D | deflection NRMSE vs ideal |")
-    print("|---|---|---|")
+    print(f"\nfeedback = {feedback}\n")
+    print("| lam | max e / D | deflection NRMSE vs ideal | per signal |")
+    print("|---|---|---|---|")
     for lam in (1.0, 2.0, 4.0, 8.0):
         drive = {
             **base,
             "k_a": base["k_a"] * lam**2,
-            "K_v": base["K_v"] * lam**2,
+            "c_a": base["c_a"] * lam,
+            "K_v": base["K_v"] * lam,
             "K_p": base["K_p"] * lam,
             "T_i": base["T_i"] / lam,
             "friction_velocity": base["friction_velocity"] / lam,
@@ -85,12 +93,14 @@ def limits() -> None:
         }
         d = ideal.to_dict()
         d["drive"] = drive
+        d["simulation"]["output_step"] = ideal.output_step()  # one grid for the comparison
         sc = scenario_from_dict(d)
         rs = _response(sc)
         e = float(np.max(np.abs(rs["e"]))) / travel
         q = deflection_nrmse(rs, ri, ideal.machine.L)
         rows.append((lam, e, q))
-        print(f"| {lam:g} | {e:.3g} | {q:.3g} |", flush=True)
+        each = ", ".join(f"{k} {nrmse(rs[k], ri[k]):.2g}" for k in (*DEFLECTIONS, "theta_M"))
+        print(f"| {lam:g} | {e:.3g} | {q:.3g} | {each} |", flush=True)
     lam, e, q = (np.array(c) for c in zip(*rows, strict=True))
     pe = np.polyfit(np.log(lam), np.log(e), 1)[0]
     pq = np.polyfit(np.log(lam), np.log(q), 1)[0]
@@ -98,6 +108,9 @@ def limits() -> None:
 
 
 if __name__ == "__main__":
-    which = sys.argv[1:] or ["idealisation", "limits"]
+    which = sys.argv[1:] or ["idealisation", "limits-motor", "limits-table"]
     for what in which:
-        {"idealisation": idealisation, "limits": limits}[what]()
+        if what.startswith("limits-"):
+            limits(what.split("-", 1)[1])
+        else:
+            idealisation()

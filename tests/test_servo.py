@@ -21,6 +21,7 @@ from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import SERVO_SIGNALS, SIGNALS
 from feeddrive_mj.engines.mujoco import model as fm
 from feeddrive_mj.engines.mujoco import servo as mj_servo
+from feeddrive_mj.engines.mujoco.servo_model import build_servo_model
 from feeddrive_mj.engines.stability import check_stability
 from feeddrive_mj.inputs.presets import SERVO_PRESETS, paper_machine, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
@@ -145,7 +146,7 @@ def test_servo_xml_is_the_source_of_truth() -> None:
     spec.delete(spec.sensor("thrust_force"))
     spec.delete(spec.actuator("thrust"))
     as_is = spec.compile()
-    applied = fm.build_model(paper_machine(), drive=preset("servo-v0.01").drive)
+    applied = build_servo_model(paper_machine(), preset("servo-v0.01").drive)
     for name in dir(as_is):
         value = getattr(as_is, name)
         if name.startswith(("_", "key_")) or not isinstance(value, np.ndarray):

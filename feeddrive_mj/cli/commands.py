@@ -76,6 +76,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     """``feeddrive video``; returns the exit status."""
+    from feeddrive_mj.inputs.drive import refuse_servo
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
     from feeddrive_mj.viz.video.options import check_options
@@ -93,6 +94,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
+    refuse_servo(scenario, "feeddrive video")  # before the run
     result = run(scenario, engine="both", budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
@@ -207,11 +209,12 @@ def cmd_design(args: argparse.Namespace) -> int:
     """``feeddrive design``; returns the exit status."""
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
+    from feeddrive_mj.inputs.drive import refuse_servo
 
     settings = Settings(optimize_band=args.optimize_band, robustness=not args.no_robustness)
-    written = design(
-        _scenario(args), args.out, args.engine, settings, args.optimize, jobs=args.jobs
-    )
+    scenario = _scenario(args)
+    refuse_servo(scenario, "feeddrive design")  # before any run
+    written = design(scenario, args.out, args.engine, settings, args.optimize, jobs=args.jobs)
     for line in summary_lines(written["design.json"]):
         print(line)
     print(f"wrote {', '.join(sorted(written))} to {args.out}")

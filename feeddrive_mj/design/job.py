@@ -39,6 +39,7 @@ from feeddrive_mj.design.robustness import (
     textbook_summary,
 )
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike
@@ -96,6 +97,7 @@ def run_design(
     settings = settings or Settings()
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
+    refuse_servo(sc, "feeddrive design")
     engines = tuple(engine_registry.expand(engine, "corrected"))
     decider = REFERENCE if REFERENCE in engines else "mujoco"
     bar = _Progress(progress)

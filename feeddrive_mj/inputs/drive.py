@@ -142,3 +142,17 @@ def parse_drive(table: Any) -> Drive:
             raise ScenarioError(f"drive.{key}: missing key ({meaning})")
         values[key] = number(f"drive.{key}", dt[key], rule)
     return Drive(feedback=dt["feedback"], type=dt["type"], **values)
+
+
+def refuse_servo(scenario: Any, what: str) -> None:
+    """A one-line ScenarioError for a command that describes the ideal drive only.
+
+    ``feeddrive modes`` (the held table's modes), ``feeddrive design`` and ``feeddrive video``
+    do not model the servo drive's closed loop yet (docs/drive.md, "Not yet"): a scenario with
+    ``[drive]`` is refused rather than answered for a different machine.
+    """
+    if getattr(scenario, "drive", None) is not None:
+        raise ScenarioError(
+            f"drive: {what} does not model a servo drive yet (it describes the ideal drive); "
+            "remove [drive] to use it on the ideal drive (docs/drive.md, Not yet)"
+        )

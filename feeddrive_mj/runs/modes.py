@@ -33,6 +33,7 @@ from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text, provenance
 
@@ -261,6 +262,7 @@ def modes_map(
     engines : sequence of str
         Registry names (:mod:`feeddrive_mj.engines`).
     """
+    refuse_servo(scenario, "feeddrive modes")
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
     ends = (scenario.motion.s_start, scenario.motion.s_end)
     systems, timings = _systems(scenario, engines, (*pos, *ends))
@@ -292,6 +294,7 @@ def modes_at(
     ScenarioError
         ``s`` off the allowed range (one line naming ``at``).
     """
+    refuse_servo(scenario, "a mode's video")
     (s,) = map_positions(scenario, at=[s])
     systems, _ = _systems(scenario, engines, [s])
     return {name: am.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}

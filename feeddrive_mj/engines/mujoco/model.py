@@ -34,7 +34,6 @@ import mujoco
 import numpy as np
 
 from feeddrive_mj.engines.mujoco.callback import compile_without_callback
-from feeddrive_mj.inputs.drive import Drive
 from feeddrive_mj.inputs.scenario import Machine
 
 #: Names of the joints in the model, base first; each qpos is the paper's coordinate.
@@ -110,7 +109,7 @@ def load_spec(scene: bool = False, servo: bool = False) -> mujoco.MjSpec:
 
 
 def build_model(
-    machine: Machine, scene: bool = False, physics_only: bool = False, drive: Drive | None = None
+    machine: Machine, scene: bool = False, physics_only: bool = False
 ) -> mujoco.MjModel:
     """Compile the model for ``machine``.
 
@@ -123,14 +122,9 @@ def build_model(
     physics_only : bool
         Strip everything that only draws or observes (:func:`strip_to_physics`): the model the
         runs step. The dynamics are bit-identical (``tests/test_model.py``).
-    drive : Drive, optional
-        A servo drive: the model of ``models/servo.xml`` with its numbers
-        (:func:`apply_drive`; not with ``scene``).
     """
-    spec = load_spec(scene, servo=drive is not None)
+    spec = load_spec(scene)
     apply_machine(spec, machine)
-    if drive is not None:
-        apply_drive(spec, machine, drive)
     if physics_only:
         strip_to_physics(spec)
     return compile_without_callback(spec)  # compiles even while a run's callback is installed
@@ -138,7 +132,8 @@ def build_model(
 
 def strip_to_physics(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     """Delete the elements that do not act: geoms, the drawing tendons, sensors, cameras,
-    lights, materials and every site but :data:`PHYSICS_SITES` (and the servo model's :data:`SERVO_SITES`).
+    lights, materials and every site but :data:`PHYSICS_SITES` (and the servo model's
+    :data:`SERVO_SITES`).
 
     Geoms have no mass and no contacts, the drawing tendons no stiffness, damping or limit, so
     the dynamics are unchanged; MuJoCo no longer computes their positions and sensor values at
@@ -360,7 +355,7 @@ def apply_machine(spec: mujoco.MjSpec, machine: Machine) -> mujoco.MjSpec:
     spec.find_default("attachment").site.size = other["attachment_site_size"]
     home = spec.key("home")
     qpos = np.zeros(len(JOINTS))
-    qpos[_joint_order(spec).index("s")] = other["home_s"]
+    qpos[joint_order(spec).index("s")] = other["home_s"]
     home.qpos = qpos
     if spec.geom("floor") is not None:
         spec.stat.center = other["stat_center"]
@@ -368,54 +363,6 @@ def apply_machine(spec: mujoco.MjSpec, machine: Machine) -> mujoco.MjSpec:
     return spec
 
 
-def apply_drive(spec: mujoco.MjSpec, machine: Machine, drive: Drive) -> mujoco.MjSpec:
-    """Set the servo drive's numbers of ``models/servo.xml`` by element name (docs/drive.md).
-
-    Removes the ideal drive's actuator ``thrust`` (and its sensor), and the actuator
-    ``velocity_integral`` of a drive without ``T_i``; the motor becomes a first-order filter
-    (its activation F_m, time constant ``tau_c``) with a force lag. Modifies ``spec`` in place.
-    """
-    z_nut = machine.H - machine.H_P
-    for name in ("thrust_force",):
-        if spec.sensor(name) is not None:
-            spec.delete(spec.sensor(name))
-    if spec.actuator("thrust") is not None:
-        spec.delete(spec.actuator("thrust"))
-    body = spec.body("drive")
-    body.pos = [0.0, 0.0, z_nut]
-    body.explicitinertial = True
-    body.mass = drive.m_d
-    body.ipos = [0.0, 0.0, 0.0]
-    body.inertia = [drive.m_d * (_DRIVE_CUBE * machine.L) ** 2 / 6.0] * 3
-    spec.joint("u").damping = [drive.c_d, 0.0, 0.0]
-    spec.site("drive_nut").pos = [machine.a, 0.0, 0.0]
-    if spec.geom("drive_collar") is not None:
-        spec.geom("drive_collar").pos = [machine.a, 0.0, 0.0]
-    bias = np.zeros(10)
-    bias[1], bias[2] = -drive.k_a, -drive.c_a
-    spec.actuator("screw_nut").biasprm = bias
-    motor = spec.actuator("motor")
-    if drive.lag:
-        motor.dyntype = mujoco.mjtDyn.mjDYN_FILTER
-        dyn = np.zeros(10)
-        dyn[0] = drive.tau_c
-        motor.dynprm = dyn
-    if not drive.integral:
-        spec.delete(spec.actuator("velocity_integral"))
-    home = spec.key("home")
-    order = _joint_order(spec)
-    qpos = np.zeros(len(order))
-    qpos[order.index("s")] = qpos[order.index("u")] = (machine.L - machine.l) / 2.0
-    home.qpos = qpos
-    home.ctrl = np.zeros(len(spec.actuators))
-    home.act = np.zeros(sum(1 for a in spec.actuators if a.dyntype != mujoco.mjtDyn.mjDYN_NONE))
-    return spec
-
-
-#: The drive body's drawn size, for its (inert) rotational inertia: a cube of this side [L].
-_DRIVE_CUBE = 0.1
-
-
-def _joint_order(spec: mujoco.MjSpec) -> list[str]:
+def joint_order(spec: mujoco.MjSpec) -> list[str]:
     """Joint names in qpos order (all joints are 1-dof and in body order; checked by a test)."""
     return [j.name for j in spec.joints]

@@ -1,10 +1,10 @@
 """The servo drive in MuJoCo: ``models/servo.xml``, its control callback, rest state and run.
 
-docs/drive.md. The model (:func:`~feeddrive_mj.engines.mujoco.model.build_model` with the
-scenario's drive) has the drive joint ``u`` and three actuators: ``screw_nut`` (the screw-nut
-spring-damper, a bias-only actuator between the table's site ``nut`` and the drive's
-``drive_nut``: exact, from MuJoCo's own transmission length and velocity at every stage),
-``motor`` (F_m on u; with a force lag a filter whose activation is F_m) and
+docs/drive.md. The model
+(:func:`~feeddrive_mj.engines.mujoco.servo_model.build_servo_model`) has the drive joint
+``u`` and three actuators: ``screw_nut`` (the screw-nut spring-damper, a bias-only actuator
+between the table's site ``nut`` and the drive's ``drive_nut``: exact, from MuJoCo's own
+transmission length and velocity at every stage), ``motor`` (F_m on u; with a force lag a filter whose activation is F_m) and
 ``velocity_integral`` (with ``T_i``: an integrator activation z, no force). MuJoCo's RK4
 integrates the activations with the machine at every stage, so the loops are never a step
 behind.
@@ -33,7 +33,8 @@ import numpy as np
 from feeddrive_mj.analysis.linear import central_jacobian
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS
 from feeddrive_mj.engines.mujoco.callback import control_callback
-from feeddrive_mj.engines.mujoco.model import SERVO_JOINTS, build_model
+from feeddrive_mj.engines.mujoco.model import SERVO_JOINTS
+from feeddrive_mj.engines.mujoco.servo_model import build_servo_model
 from feeddrive_mj.engines.mujoco.stepping import SimulationError, program_events, run
 from feeddrive_mj.motion.base import hold
 
@@ -52,7 +53,7 @@ class ServoEngine:
         self.pieces = self.program.pieces
         self.path = "python"
         self.native = None
-        self.model = m = build_model(mc, physics_only=True, drive=dr)
+        self.model = m = build_servo_model(mc, dr, physics_only=True)
         self.data = mujoco.MjData(m)
         self.mu = float(m.numeric("mu").data[0])
         self.q = {n: int(m.jnt_qposadr[m.joint(n).id]) for n in SERVO_JOINTS}
