@@ -4,10 +4,10 @@ docs/drive.md. The model
 (:func:`~feeddrive_mj.engines.mujoco.servo_model.build_servo_model`) has the drive joint
 ``u`` and three actuators: ``screw_nut`` (the screw-nut spring-damper, a bias-only actuator
 between the table's site ``nut`` and the drive's ``drive_nut``: exact, from MuJoCo's own
-transmission length and velocity at every stage), ``motor`` (F_m on u; with a force lag a filter whose activation is F_m) and
-``velocity_integral`` (with ``T_i``: an integrator activation z, no force). MuJoCo's RK4
-integrates the activations with the machine at every stage, so the loops are never a step
-behind.
+transmission length and velocity at every stage), ``motor`` (F_m on u; with a force lag
+a filter whose activation is F_m) and ``velocity_integral`` (with ``T_i``: an integrator
+activation z, no force). MuJoCo's RK4 integrates the activations with the machine at every
+stage, so the loops are never a step behind.
 
 The control callback (:meth:`ServoEngine._make_callback`), at every ``mj_forward``:
 
