@@ -20,7 +20,7 @@ import pytest
 
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, SERVO_PRESETS, preset
 from feeddrive_mj.inputs.scenario import loads_scenario
 from feeddrive_mj.runs.runner import run_many
 
@@ -109,7 +109,11 @@ UNLIKE = {
 }
 
 # Every preset but the programs beyond the paper (tests/test_program_agreement.py, at 1e-6).
-SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UNLIKE}
+# the servo presets are checked by tests/test_servo.py (their tracking error is the physics)
+SCENARIOS = {
+    **{n: preset(n) for n in PRESETS if n not in (*PROGRAM_PRESETS, *SERVO_PRESETS)},
+    **UNLIKE,
+}
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,7 @@ from feeddrive_mj import engines
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.engines.mujoco import callback, native, statics, stepping
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS, preset
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion import AccelerationSeries, MotionProgram
 
@@ -65,7 +65,7 @@ def _assert_identical(a: dict, b: dict) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", list(PRESETS))
+@pytest.mark.parametrize("name", [n for n in PRESETS if n not in SERVO_PRESETS])
 def test_every_preset_bit_identical(name: str) -> None:
     sc = engines.resolve(preset(name))  # a shaper given by mode: both paths run one program
     py = stepping.simulate(sc, path="python")

@@ -75,6 +75,11 @@ class ScenarioEngine:
     def __init__(
         self, scenario: Scenario, diagnostics: bool = False, path: str | None = None
     ) -> None:
+        if scenario.drive is not None:
+            raise ValueError(
+                f"scenario {scenario.name!r}: a servo drive runs on its own model "
+                "(feeddrive_mj.engines.mujoco.servo), not on the ideal drive's"
+            )
         self.scenario = scenario
         self.machine = scenario.machine
         self.program: MotionProgram = scenario.program()
