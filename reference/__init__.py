@@ -90,6 +90,7 @@ from feeddrive_reference.integration import (
     METHOD,
     ReferenceDivergenceError,
     ReferenceModel,
+    solver_info,
 )
 from feeddrive_reference.linear import linear_systems
 from feeddrive_reference.segments import Segment, hold_segments, program_segments
@@ -239,13 +240,7 @@ def simulate(
     info = {
         "engine": "reference",
         "variant": variant,
-        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
-        "rhs": stats["rhs"],
-        "rtol": float(rtol),
-        "atol": {k: float(x) for k, x in zip(STATE_NAMES, atol, strict=True)},
-        "nfev": stats["nfev"],
-        "segments": stats["segments"],
-        "breakpoints": [float(x) for x in prog.breakpoints],
+        **solver_info(stats, rtol, atol, STATE_NAMES, prog.breakpoints),
         "friction_sign": "sgn(V) of the piece; right-continuous at breakpoints, sgn(0) = 0",
     }
     if model.fixes:

@@ -49,6 +49,7 @@ __all__ = [
     "hold_segments",
     "program_segments",
     "segment_indices",
+    "solver_info",
 ]
 
 #: Default relative tolerance of DOP853 (``atol = rtol * ReferenceModel.scales()``). Chosen for
@@ -62,6 +63,22 @@ DEFAULT_RTOL = 3e-13
 
 #: Integration method (8th order Dormand-Prince with 7th order dense output).
 METHOD = "DOP853"
+
+
+def solver_info(
+    stats: dict[str, Any], rtol: float, atol: np.ndarray, names: Iterable[str], breakpoints: Any
+) -> dict[str, Any]:
+    """The solver's part of a run's ``info``: method, right-hand side, tolerances (``atol`` by
+    state name), evaluations, segments and the program's breakpoints."""
+    return {
+        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
+        "rhs": stats["rhs"],
+        "rtol": float(rtol),
+        "atol": {k: float(x) for k, x in zip(names, atol, strict=True)},
+        "nfev": stats["nfev"],
+        "segments": stats["segments"],
+        "breakpoints": [float(x) for x in breakpoints],
+    }
 
 
 class ReferenceDivergenceError(RuntimeError):

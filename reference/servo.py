@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 from feeddrive_reference import compiled as compiled_rhs
 from feeddrive_reference.integration import (
-    METHOD,
     ReferenceDivergenceError,
     ReferenceModel,
+    solver_info,
 )
 from feeddrive_reference.segments import Segment, hold_segments
 from feeddrive_reference.servo_equations import (
@@ -259,13 +259,7 @@ def simulate_servo(scenario: Any, rtol: float, compiled: bool | None = None) -> 
         "engine": "reference",
         "variant": "corrected",
         "drive": "servo",
-        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
-        "rhs": stats["rhs"],
-        "rtol": float(rtol),
-        "atol": {k: float(x) for k, x in zip(SERVO_STATE_NAMES, atol, strict=True)},
-        "nfev": stats["nfev"],
-        "segments": stats["segments"],
-        "breakpoints": [float(x) for x in prog.breakpoints],
+        **solver_info(stats, rtol, atol, SERVO_STATE_NAMES, prog.breakpoints),
         "friction_sign": "tanh(s' / drive.friction_velocity) of the table's own speed",
     }
     return {

@@ -57,17 +57,17 @@ def test_kernels_are_available_and_used() -> None:
 
 def test_cache_key_covers_the_compiled_sources() -> None:
     """numba checks the freshness of _kernels.py only; the hash of the other sources compiled
-    into the kernels (the equations, the motion pieces, the errata's fix ids) is in each
-    kernel's closure, which numba's cache key includes."""
-    from feeddrive_reference import equations, errata
+    into the kernels (the equations, the motion pieces, the errata's fix ids, the servo
+    equations) is in each kernel's closure, which numba's cache key includes."""
+    from feeddrive_reference import equations, errata, servo_equations
 
     from feeddrive_mj.motion import base
 
-    sources = (equations, base, errata)
+    sources = (equations, base, errata, servo_equations)
     want = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in sources))
     assert compiled.SOURCE_KEY == want.hexdigest()
     k = compiled.kernels()
-    for kern in (k.corrected, k.as_printed):
+    for kern in (k.corrected, k.as_printed, compiled.servo_kernel()):
         cells = [c.cell_contents for c in kern.py_func.__closure__]
         assert cells == [compiled.SOURCE_KEY]
 

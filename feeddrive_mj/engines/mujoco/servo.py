@@ -35,7 +35,12 @@ from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.model import SERVO_JOINTS
 from feeddrive_mj.engines.mujoco.servo_model import build_servo_model
-from feeddrive_mj.engines.mujoco.stepping import SimulationError, program_events, run
+from feeddrive_mj.engines.mujoco.stepping import (
+    SimulationError,
+    program_events,
+    run,
+    step_info,
+)
 from feeddrive_mj.motion.base import hold
 
 #: What the servo path says in ``info["mujoco_path"]`` and why.
@@ -262,12 +267,7 @@ def simulate_servo(scenario: Any) -> dict[str, Any]:
             "mujoco_path": SERVO_PATH_NOTE,
             "drive": "servo",
             "model": "models/servo.xml, physics only (no geoms, drawing tendons, sensors)",
-            "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
-            "timestep": scenario.timestep(),
-            "substeps": substeps,
-            "output_step": scenario.output_step(),
-            "steps": n_steps,
-            "split_steps": n_split,
+            **step_info(scenario, n_steps, n_split),
             "equilibrium_residual_start": res_start,
             "equilibrium_residual_end": res_end,
         },

@@ -338,12 +338,7 @@ def simulate(
             "mujoco_version": mujoco.__version__,
             "mujoco_path": engine.path,
             "model": "physics only (no geoms, drawing tendons, sensors, cameras)",
-            "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
-            "timestep": scenario.timestep(),
-            "substeps": substeps,
-            "output_step": scenario.output_step(),
-            "steps": n_steps,
-            "split_steps": n_split,
+            **step_info(scenario, n_steps, n_split),
             "tracking_error": float(np.max(np.abs(signals["s"] - s_prog)) / L),
             "acceleration_error": float(np.max(np.abs(signals["a"] - a_prog))),
             "equilibrium_residual_start": res_start,
@@ -353,6 +348,18 @@ def simulate(
     if diagnostics:
         out["diagnostics"] = diag
     return out
+
+
+def step_info(scenario: Scenario, n_steps: int, n_split: int) -> dict[str, Any]:
+    """The stepping's part of a run's ``info``: integrator, steps, sub-steps, output step."""
+    return {
+        "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
+        "timestep": scenario.timestep(),
+        "substeps": scenario.substeps(),
+        "output_step": scenario.output_step(),
+        "steps": n_steps,
+        "split_steps": n_split,
+    }
 
 
 def free_vibration(
