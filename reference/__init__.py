@@ -95,9 +95,11 @@ from feeddrive_reference.integration import (
     METHOD,
     ReferenceDivergenceError,
     ReferenceModel,
+    solver_info,
 )
 from feeddrive_reference.linear import linear_systems
 from feeddrive_reference.segments import Segment, hold_segments, program_segments
+from feeddrive_reference.servo import ServoModel, simulate_servo
 
 # SIGNALS and EQUILIBRIUM_KEYS are the contract's (one definition), re-exported for callers.
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS, EngineOutput
@@ -120,6 +122,7 @@ __all__ = [
     "ReferenceDivergenceError",
     "ReferenceModel",
     "Segment",
+    "ServoModel",
     "check_fixes",
     "hold_segments",
     "linear_modes",
@@ -192,8 +195,7 @@ def simulate(
 ) -> EngineOutput:
     """Run the reference on a scenario: the engine contract of :mod:`feeddrive_mj.contract`.
 
-    Starts from the static equilibrium at ``s_start`` and integrates piecewise between the
-    program's breakpoints with DOP853.
+    From the static equilibrium at ``s_start``, piecewise between breakpoints with DOP853.
 
     Parameters
     ----------
@@ -227,13 +229,15 @@ def simulate(
     ReferenceDivergenceError
         If the integration fails or the state becomes non-finite.
     ValueError
-        Unknown variant or fix id, fixes with ``variant="corrected"``, or an ``rtol`` below
-        ``100 eps`` (which SciPy would replace).
+        Unknown variant or fix id, fixes with ``variant="corrected"`` (or a servo drive),
+        or an ``rtol`` below ``100 eps`` (which SciPy would replace).
     """
     if rtol is None:
-        rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else DEFAULT_RTOL
+        rtol = DEFAULT_RTOL if scenario.simulation.rtol is None else scenario.simulation.rtol
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
+    if getattr(scenario, "drive", None) is not None:  # docs/drive.md
+        return _simulate_servo(scenario, variant, fixes, rtol, compiled)
     integrator = integrator or scenario.simulation.reference_integrator
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled, integrator=integrator)
     prog = model.program
@@ -259,14 +263,7 @@ def _info(model: ReferenceModel, stats: dict[str, Any], rtol: float, atol: Any) 
     info = {
         "engine": "reference",
         "variant": model.variant,
-        "solver": f"{_SOLVERS[stats['integrator']]}, piecewise between breakpoints",
-        "integrator": stats["integrator"],
-        "rhs": stats["rhs"],
-        "rtol": float(rtol),
-        "atol": {k: float(x) for k, x in zip(STATE_NAMES, atol, strict=True)},
-        "nfev": stats["nfev"],
-        "segments": stats["segments"],
-        "breakpoints": [float(x) for x in model.program.breakpoints],
+        **solver_info(stats, rtol, atol, STATE_NAMES, model.program.breakpoints),
         "friction_sign": "sgn(V) of the piece; right-continuous at breakpoints, sgn(0) = 0",
     }
     if model.fixes:
@@ -274,12 +271,19 @@ def _info(model: ReferenceModel, stats: dict[str, Any], rtol: float, atol: Any) 
     return info
 
 
-#: What info["solver"] names for each integrator (and their mix, when a piece fell back).
-_SOLVERS = {
-    "cyrk": f"CyRK {METHOD} (compiled)",
-    "scipy": f"scipy.integrate.solve_ivp({METHOD})",
-    "cyrk+scipy": f"CyRK {METHOD} (compiled) and scipy.integrate.solve_ivp({METHOD})",
-}
+def _simulate_servo(
+    scenario: Scenario,
+    variant: str,
+    fixes: Iterable[str] | None,
+    rtol: float,
+    compiled: bool | None,
+) -> EngineOutput:
+    """A servo drive's run: the corrected equations only."""
+    if variant != "corrected" or fixes:
+        raise ValueError(
+            f"drive: a servo drive runs on the corrected equations only, not {variant!r}"
+        )
+    return simulate_servo(scenario, rtol, compiled=compiled)
 
 
 def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from feeddrive_reference.equations import STATE_NAMES, as_printed, corrected, table_solve
 from feeddrive_reference.errata import FIX_IDS
+from feeddrive_reference.servo_equations import N_SERVO, nut_offset, servo
 from numba import carray, cfunc, njit, types
 from numba.extending import overload, overload_method, register_jitable
 
@@ -46,7 +47,7 @@ PolyView = namedtuple("PolyView", "t0 coeffs v_coeffs a_coeffs")
 SeriesView = namedtuple("SeriesView", "t0 poly waves")
 ShapedView = namedtuple("ShapedView", "s_start copies series")
 
-for _fn in (table_solve, corrected, as_printed, horner):
+for _fn in (table_solve, corrected, as_printed, horner, nut_offset, servo):
     register_jitable(_fn)
 
 #: The Python definitions the views' ``at`` methods compile.
@@ -285,3 +286,26 @@ def build_callback(
         buf[count_at] += 1.0
 
     return c_rhs
+
+
+piece_at = Piece.at  # compiled by the registration of the views' ``at`` methods (above)
+
+
+def build_servo(source_key: str) -> Callable[..., np.ndarray]:
+    """The cached servo kernel ``servo(data, t, y)``: ``data`` a record of
+    :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,); returns ``dy/dt``, (16,),
+    as :meth:`feeddrive_reference.servo.ServoModel.rhs` builds it."""
+
+    @njit(cache=True)
+    def rhs_servo(data, t, y):
+        key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
+        d = data[0]
+        r, rd, rdd = piece_at(d, t)
+        o = servo(d, d, y, r, rd, rdd, math)
+        out = np.empty(N_SERVO)
+        out[:7] = y[7:14]
+        out[7], out[8], out[9], out[10], out[11] = o[0], o[1], o[2], o[3], o[4]
+        out[12], out[13], out[14], out[15] = o[5], o[6], o[7], o[8]
+        return out
+
+    return rhs_servo

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from feeddrive_reference import compiled as compiled_rhs
 from feeddrive_reference import piecewise
-from feeddrive_reference.equations import STATE_NAMES, Parameters, Solved, as_printed, corrected
+from feeddrive_reference.equations import Parameters, Solved, as_printed, corrected
 from feeddrive_reference.errata import check_fixes, check_variant
 from feeddrive_reference.piecewise import (
     DEFAULT_INTEGRATOR,
@@ -36,6 +36,7 @@ from feeddrive_reference.piecewise import (
     METHOD,
     ReferenceDivergenceError,
     check_integrator,
+    solver_info,
 )
 from feeddrive_reference.segments import (
     Segment,
@@ -59,6 +60,7 @@ __all__ = [
     "hold_segments",
     "program_segments",
     "segment_indices",
+    "solver_info",
 ]
 
 #: Default relative tolerance of DOP853 (``atol = rtol * ReferenceModel.scales()``). Chosen for
@@ -107,6 +109,10 @@ class ReferenceModel:
     and every method is a pure function of its arguments.
     """
 
+    #: Length of the state vector (:data:`~feeddrive_reference.equations.STATE_NAMES`); the
+    #: servo model (:mod:`feeddrive_reference.servo`) has more.
+    n_states = 10
+
     def __init__(
         self,
         scenario: Scenario,
@@ -131,6 +137,8 @@ class ReferenceModel:
         if compiled is False and integrator == "cyrk":
             raise ValueError("integrator: cyrk calls the compiled right-hand side (compiled=False)")
         self.integrator = check_integrator("scipy" if compiled is False else integrator)
+        if type(self).segment_rhs is not ReferenceModel.segment_rhs:  # e.g. the servo model:
+            self.integrator = "scipy"  # its own right-hand side has no C callback for CyRK
 
     @staticmethod
     def preload(variant: str, integrator: str | None = None) -> None:
@@ -296,7 +304,7 @@ class ReferenceModel:
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)
-        out = np.empty((len(STATE_NAMES), t_eval.size))
+        out = np.empty((self.n_states, t_eval.size))
         y = self._initial_state(y0, t0)
         t = float(t0)
         t_last = float(t_eval[-1])
@@ -325,9 +333,9 @@ class ReferenceModel:
         return out
 
     def _initial_state(self, y0: ArrayLike, t0: float) -> np.ndarray:
-        """``y0`` as a fresh float array of shape (10,), checked finite."""
+        """``y0`` as a fresh float array of shape (n_states,), checked finite."""
         y = np.array(y0, dtype=float)
-        if y.shape != (len(STATE_NAMES),) or not np.isfinite(y).all():
+        if y.shape != (self.n_states,) or not np.isfinite(y).all():
             raise ReferenceDivergenceError(
                 f"reference ({self.variant}): scenario {self.scenario.name!r}: non-finite or "
                 f"malformed initial state at t = {t0:.6g}"

@@ -9,6 +9,7 @@ the compiled kernels and CyRK's binding; SciPy on the SciPy path.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any, NoReturn
 
 import numpy as np
@@ -26,6 +27,35 @@ INTEGRATORS = ("cyrk", "scipy")
 DEFAULT_INTEGRATOR = "cyrk"
 
 
+class ReferenceDivergenceError(RuntimeError):
+    """The reference integration failed or produced a non-finite state (one-line message)."""
+
+
+#: What ``info["solver"]`` names for each integrator (and their mix, where a piece fell back).
+SOLVERS = {
+    "cyrk": f"CyRK {METHOD} (compiled)",
+    "scipy": f"scipy.integrate.solve_ivp({METHOD})",
+    "cyrk+scipy": f"CyRK {METHOD} (compiled) and scipy.integrate.solve_ivp({METHOD})",
+}
+
+
+def solver_info(
+    stats: dict[str, Any], rtol: float, atol: np.ndarray, names: Iterable[str], breakpoints: Any
+) -> dict[str, Any]:
+    """The solver's part of a run's ``info``: method and integrator, right-hand side,
+    tolerances (``atol`` by state name), evaluations, segments and the program's breakpoints."""
+    return {
+        "solver": f"{SOLVERS[stats['integrator']]}, piecewise between breakpoints",
+        "integrator": stats["integrator"],
+        "rhs": stats["rhs"],
+        "rtol": float(rtol),
+        "atol": {k: float(x) for k, x in zip(names, atol, strict=True)},
+        "nfev": stats["nfev"],
+        "segments": stats["segments"],
+        "breakpoints": [float(x) for x in breakpoints],
+    }
+
+
 def check_integrator(integrator: str | None) -> str:
     """The integrator to use: ``integrator`` checked, or the default that is available."""
     if integrator is None:
@@ -37,10 +67,6 @@ def check_integrator(integrator: str | None) -> str:
     if integrator == "cyrk" and not (compiled_rhs.kernels() is not None and cyrk.available()):
         raise ValueError("integrator: cyrk needs CyRK and numba (not importable)")
     return integrator
-
-
-class ReferenceDivergenceError(RuntimeError):
-    """The reference integration failed or produced a non-finite state (one-line message)."""
 
 
 def segment(

@@ -61,18 +61,18 @@ def test_kernels_are_available_and_used() -> None:
 
 def test_cache_key_covers_the_compiled_sources() -> None:
     """numba checks the freshness of _kernels.py only; the hash of the other sources compiled
-    into the kernels (the equations, the motion pieces, the errata's fix ids) is in each
-    kernel's closure, which numba's cache key includes."""
-    from feeddrive_reference import equations, errata
+    into the kernels (the equations, the motion pieces, the errata's fix ids, the servo
+    equations) is in each kernel's closure, which numba's cache key includes."""
+    from feeddrive_reference import equations, errata, servo_equations
 
     from feeddrive_mj.motion import base, poly, shaped
 
-    sources = (equations, base, poly, shaped, errata)
+    sources = (equations, base, poly, shaped, errata, servo_equations)
     want = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in sources))
     assert compiled.SOURCE_KEY == want.hexdigest()
     k = compiled.kernels()
-    for variant in reference.VARIANTS:
-        kern = k.function(variant, compiled.KIND_PIECE)
+    kernels = [k.function(v, compiled.KIND_PIECE) for v in reference.VARIANTS]
+    for kern in (*kernels, compiled.servo_kernel()):
         cells = [c.cell_contents for c in kern.py_func.__closure__]
         assert compiled.SOURCE_KEY in cells
         # the closure holds no dispatcher (it would pickle differently in every process and

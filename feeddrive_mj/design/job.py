@@ -47,6 +47,7 @@ from feeddrive_mj.design.robustness import (
     textbook_summary,
 )
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike, shared_pool
@@ -59,8 +60,7 @@ class DesignError(RuntimeError):
 
 Runs = Mapping[Hashable, Measured]
 
-#: The engine that ranks alone by default (the judge: the corrected reference).
-JUDGE = engine_registry.judge(engine_registry.REGISTRY)
+JUDGE = engine_registry.judge(engine_registry.REGISTRY)  # ranks alone by default
 
 
 class _Progress:
@@ -119,6 +119,7 @@ def run_design(
         raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
+    refuse_servo(sc, "feeddrive design")
     engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
     confirm = settings.confirm if engines == (JUDGE,) else 0
@@ -128,12 +129,11 @@ def run_design(
     bar = _Progress(progress)
     with shared_pool(workers, POOL_ITEMS) as pool:
         try:
-            doc, plan, marks = _study(
+            doc, plan, (t1, t2, t3) = _study(
                 sc, engines, decider, settings, optimize, confirm, budget, pool, bar
             )
         finally:
             bar.close()
-    t1, t2, t3 = marks
     doc["numerics"] = plan.numerics.to_dict()
     doc["settings"] = {
         "frequency_errors": list(settings.frequency_errors),
