@@ -119,7 +119,7 @@ def main() -> int:
     )
     totals: dict[str, list[list[float]]] = {"numba": [], "python": []}
     for name in args.presets:
-        sc = engines.resolve(preset(name))
+        sc = preset(name, modes=engines.reference_modes)
         for variant in args.variants:
             reference.simulate(sc, variant)  # warm: program, statics, caches
             res = bench_case(sc, variant, args.repeat)

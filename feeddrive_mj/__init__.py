@@ -19,12 +19,12 @@ from typing import Any
 #: Public name -> the module that defines it.
 _HOMES = {
     "PRESETS": "feeddrive_mj.inputs.presets",
-    "preset": "feeddrive_mj.inputs.presets",
+    "preset": "feeddrive_mj.runs.scenarios",
     "Machine": "feeddrive_mj.inputs.scenario",
     "Scenario": "feeddrive_mj.inputs.scenario",
     "ScenarioError": "feeddrive_mj.inputs.scenario",
-    "load_scenario": "feeddrive_mj.inputs.scenario",
-    "loads_scenario": "feeddrive_mj.inputs.scenario",
+    "load_scenario": "feeddrive_mj.runs.scenarios",
+    "loads_scenario": "feeddrive_mj.runs.scenarios",
     "MotionProgram": "feeddrive_mj.motion",
     "Response": "feeddrive_mj.results",
     "RunResult": "feeddrive_mj.runs.result",

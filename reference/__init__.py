@@ -208,8 +208,8 @@ def simulate(
     Returns
     -------
     dict
-        ``t`` (== ``scenario.times()``), ``signals`` (:data:`SIGNALS`), ``equilibrium_start``,
-        ``equilibrium_end``, ``info`` (JSON-serialisable).
+        ``t`` (== ``scenario.numerics.times()``), ``signals`` (:data:`SIGNALS`),
+        ``equilibrium_start``, ``equilibrium_end``, ``info`` (JSON-serialisable).
 
     Raises
     ------
@@ -228,7 +228,7 @@ def simulate(
     y0 = model.static_state(prog.s_start)
     eq_start = model.static_equilibrium(prog.s_start)
     eq_end = model.static_equilibrium(prog.s_end)
-    t = scenario.times()
+    t = scenario.numerics.times()  # the run's output grid, resolved once
     atol = rtol * model.scales()
     stats: dict[str, Any] = {}
     Y = model.integrate(y0, t, rtol=rtol, atol=atol, stats=stats)

@@ -252,12 +252,13 @@ class ReferenceModel:
             Solver failure or a non-finite state (message names the scenario and time).
         """
         t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or t_eval[0] < t0:
-            raise ValueError("t_eval: must be a non-empty 1-D array of times >= t0")
+        if t_eval.ndim != 1 or t_eval.size == 0 or t_eval[0] < t0 or np.any(np.diff(t_eval) < 0):
+            raise ValueError("t_eval: must be a non-empty 1-D array of increasing times >= t0")
         segs = program_segments(self.scenario.program()) if segments is None else segments
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)
+        bounds = np.searchsorted(idx, np.arange(len(segs) + 1))  # each segment's slice of t_eval
         out = np.empty((10, t_eval.size))
         y = self._initial_state(y0, t0)
         t = float(t0)
@@ -266,7 +267,7 @@ class ReferenceModel:
         for i, seg in enumerate(segs):
             if seg.t1 <= t and i < len(segs) - 1:
                 continue  # segment entirely before t0
-            mask = idx == i
+            mask = slice(int(bounds[i]), int(bounds[i + 1]))
             te = t_eval[mask]
             t_stop = min(seg.t1, t_last)
             if t_stop > t:

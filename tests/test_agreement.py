@@ -20,9 +20,10 @@ import pytest
 
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS
 from feeddrive_mj.inputs.scenario import loads_scenario
 from feeddrive_mj.runs.runner import run_many
+from feeddrive_mj.runs.scenarios import preset
 
 #: docs/metrics.md: NRMSE of every contract signal. The measured worst is 3.9e-7 (N,
 #: off-centre-a-ne-b: MuJoCo's own RK4 step error, order 4), so 1e-6 leaves a factor 2.5.

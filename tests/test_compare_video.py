@@ -19,7 +19,8 @@ from feeddrive_mj.runs.runner import run_many
 from feeddrive_mj.viz.style import COMPARE_RGB
 from feeddrive_mj.viz.video import compare
 from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
-from feeddrive_mj.viz.video.scene import auto_magnification
+from feeddrive_mj.viz.video.options import VideoOptions
+from feeddrive_mj.viz.video.scene import AUTO_MAGNIFY_FRACTION, auto_magnification, deflections
 
 SIZE = (320, 180)
 FPS = 5
@@ -80,11 +81,13 @@ def test_the_comparison_video(backend, runs, tmp_path):
 
     a, b = runs
     out = tmp_path / "cmp.mp4"
-    facts = compare.render_comparison(a, b, out, size=SIZE, fps=FPS, progress=False)
-    # both machines drawn with one factor: the automatic one over both runs' deviations
+    options = VideoOptions(size=SIZE, fps=FPS, progress=False)
+    facts = compare.render_comparison(a, b, out, options)
+    # both machines drawn with one factor, from what is shown after the stop
     assert facts["t_start"] == pytest.approx(20.0, rel=1e-12)
     devs = [compare.after_stop(r.responses["mujoco"], facts["t_start"], 30.0) for r in runs]
-    assert facts["magnification"] == auto_magnification(devs, a.scenario.machine)
+    assert facts["magnification"] == compare.compare_magnification(devs, a.scenario.machine)
+    assert set(facts["peaks"]) == {"A", "B"}
     n = int(math.floor(10.0 * FPS / facts["speed"] + 1e-9)) + 1
     assert facts["frames"] == n
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
@@ -102,3 +105,23 @@ def test_the_comparison_video(backend, runs, tmp_path):
         # strip pixel is nearer its own half's colour than the other's
         dist = [np.linalg.norm(half - c, axis=1) for c in colours]
         assert np.all(dist[k] < dist[1 - k]), k
+
+
+def test_the_magnification_shows_the_stiller_run_and_the_traces_are_labelled_a_and_b(runs):
+    # the design's question is the residual vibration: one factor X for both halves, chosen
+    # from what is shown after the stop so that the stiller run's residual is visible
+    a, b = runs
+    machine = a.scenario.machine
+    devs = [compare.after_stop(r.responses["mujoco"], 20.0, 30.0) for r in runs]
+    peaks = [compare.peak_deviation(d, machine) for d in devs]
+    assert peaks[1] < peaks[0] / 5  # the shaped move (B) is the stiller
+    x = compare.compare_magnification(devs, machine)
+    assert x == auto_magnification([devs[1]], machine)
+    assert x > auto_magnification(devs, machine)  # the louder run no longer sets it
+    # B's largest deviation drawn at 5 % of l (within the 1-2-2.5-5 rounding down)
+    drawn = x * max(float(np.max(np.abs(v))) for v in deflections(devs[1], machine).values())
+    assert 0.4 * AUTO_MAGNIFY_FRACTION * machine.l <= drawn <= AUTO_MAGNIFY_FRACTION * machine.l
+    assert compare.compare_magnification(devs, machine, magnify=3.0) == 3.0  # a given X stays
+    panel = compare._panel(a, b, devs, (320, 60), x, 1.0, 20.0, 10.0, peaks)
+    assert [c.label for c in panel.curves] == ["A: cycloid", "B: shaped"]
+    assert [entry[0] for entry in panel.legend] == ["A: cycloid", "B: shaped"]

@@ -157,11 +157,12 @@ def test_mode_video_shows_the_mode_periodically(tmp_path: Path, backend: str) ->
         ModeVideoRenderer,
         render_mode_video,
     )
+    from feeddrive_mj.viz.video.options import VideoOptions
 
     fps, size = 10, (320, 192)
     modes = modes_at(PAPER, 0.4)
-    facts = render_mode_video(PAPER, 0.4, 5, modes, tmp_path / "m5.mp4", size=size, fps=fps,
-                              progress=False)  # fmt: skip
+    options = VideoOptions(size=size, fps=fps, progress=False)
+    facts = render_mode_video(PAPER, 0.4, 5, modes, tmp_path / "m5.mp4", options)
     per_period = round(SECONDS_PER_PERIOD * fps)  # 15 frames: the default playback
     assert facts["frames"] == PERIODS * per_period + 1
     assert facts["mode"]["label"] == "table rotation" and facts["ghost"]

@@ -28,9 +28,10 @@ from feeddrive_mj import engines
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.engines.mujoco import callback, native, statics, stepping
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion import AccelerationSeries, MotionProgram
+from feeddrive_mj.runs.scenarios import preset
 
 if os.environ.get(native.ENV) == "python":
     pytest.skip(f"{native.ENV}=python: the native path is not under test", allow_module_level=True)
@@ -67,7 +68,7 @@ def _assert_identical(a: dict, b: dict) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(PRESETS))
 def test_every_preset_bit_identical(name: str) -> None:
-    sc = engines.resolve(preset(name))  # a shaper given by mode: both paths run one program
+    sc = preset(name)  # a shaper given by mode resolved when it loads: one program for both
     py = stepping.simulate(sc, path="python")
     nat = stepping.simulate(sc, path="native")
     assert (py["info"]["mujoco_path"], nat["info"]["mujoco_path"]) == ("python", "native")
@@ -263,7 +264,6 @@ def test_native_divergence_is_the_same_one_line_error() -> None:
 
 
 def test_path_choice_and_bad_values(monkeypatch) -> None:
-    from feeddrive_mj import engines
 
     assert (engines.MUJOCO_PATH_ENV, engines.MUJOCO_PATHS) == (native.ENV, native.CHOICES)
     monkeypatch.setenv(native.ENV, "python")

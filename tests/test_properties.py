@@ -17,12 +17,12 @@ from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.engines import resolve
 from feeddrive_mj.inputs import toml_text
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.inputs.scenario import Scenario, loads_scenario, scenario_from_dict
 from feeddrive_mj.inputs.validate import SECTIONS
 from feeddrive_mj.runs import budget
+from feeddrive_mj.runs.scenarios import preset
 
 SETTINGS = settings(
     max_examples=150, deadline=None, suppress_health_check=[HealthCheck.filter_too_much]
@@ -157,11 +157,6 @@ def test_any_data_gives_a_scenario_or_a_one_line_error(data: dict[str, Any]) -> 
         assert_names_the_key(str(exc), data)
         return
     assert loads_scenario(sc.to_toml(), name=sc.name) == sc
-    try:  # a shaper given by mode: its program exists once resolved (as the runner does)
-        sc = resolve(sc)
-    except ScenarioError as exc:
-        assert_names_the_key(str(exc), data)
-        return
     budget.estimate(sc, ENGINES)
 
 

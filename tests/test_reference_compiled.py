@@ -21,10 +21,10 @@ import pytest
 from feeddrive_reference import compiled
 from feeddrive_reference.integration import ReferenceModel, hold_segments, program_segments
 
-from feeddrive_mj import engines
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.runs.executor import map_ordered
+from feeddrive_mj.runs.scenarios import preset
 
 #: The fix sets of scripts/errata_attribution.py: none, each alone, all but each, all.
 FIX_SETS = (
@@ -103,7 +103,7 @@ def test_random_states_on_every_piece(variant: str, fixes: frozenset) -> None:
 def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     """One preset and variant on both paths: whether everything matches bit for bit."""
     name, variant = item
-    sc = engines.resolve(preset(name))  # a shaper given by its mode: one program for both
+    sc = preset(name)  # a shaper given by its mode resolved when it loads: one program for both
     a = reference.simulate(sc, variant, compiled=True)
     b = reference.simulate(sc, variant, compiled=False)
     bad = [k for k in SIGNALS if not same_bits(a["signals"][k], b["signals"][k])]

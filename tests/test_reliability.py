@@ -23,7 +23,7 @@ import pytest
 import feeddrive_mj
 from feeddrive_mj.checks import MAGNITUDE_RANGE, ScenarioError
 from feeddrive_mj.inputs.machine import MACHINE_FIELDS
-from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, preset
+from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS
 from feeddrive_mj.inputs.scenario import Scenario, load_scenario, scenario_from_dict
 from feeddrive_mj.inputs.sections import RK4_STEPS_PER_PERIOD
 from feeddrive_mj.inputs.timescales import PROGRAM_MIN_STEPS
@@ -31,6 +31,7 @@ from feeddrive_mj.inputs.validate import RTOL_RANGE
 from feeddrive_mj.runs import budget, interrupts, output
 from feeddrive_mj.runs.checks import TRACKING_BOUND, RunCheckError, check_result
 from feeddrive_mj.runs.result import RunResult
+from feeddrive_mj.runs.scenarios import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,10 +69,10 @@ def one_line(exc: BaseException, *fragments: str) -> None:
 
 
 # ----------------------------------------------------------------- 1. never a wrong result
-def test_default_step_resolves_the_programs_shortest_piece() -> None:
+def test_default_step_resolves_the_programs_time_scale() -> None:
     sc = short()
     tau = sc.program_scales().tau
-    assert tau == pytest.approx(0.01, rel=1e-12)  # the cycloid's one piece and period
+    assert tau == pytest.approx(0.01, rel=1e-12)  # the cycloid's period (its wave)
     assert sc.time_scale() == (tau, "motion.duration")
     assert tau / sc.timestep() >= RK4_STEPS_PER_PERIOD  # the machine alone gave 6
     assert tau / sc.output_step() >= 32

@@ -23,7 +23,7 @@ from feeddrive_mj.viz.video import backend as render_backend
 from feeddrive_mj.viz.video import scene
 from feeddrive_mj.viz.video.backend import RenderBackendError, probe_backend, select_backend
 from feeddrive_mj.viz.video.encode import VideoOptionError
-from feeddrive_mj.viz.video.options import check_options, default_speed, parse_size
+from feeddrive_mj.viz.video.options import VideoOptions, check_options, default_speed, parse_size
 from feeddrive_mj.viz.video.render import VideoRenderer, render_video
 
 #: Small frames keep the module fast; the geometry checks scale with the pixel size.
@@ -111,9 +111,9 @@ def test_bad_options_are_one_line_errors_naming_the_option(tmp_path, result, kwa
     # check_options (what `feeddrive video` calls before running the engines) and render_video
     # refuse the same options with the same message, before any frame or file exists.
     with pytest.raises(VideoOptionError, match=f"^{option}: ") as checked:
-        check_options(out, **kwargs)
+        check_options(out, VideoOptions(**kwargs))
     with pytest.raises(VideoOptionError, match=f"^{option}: ") as info:
-        render_video(result, out, progress=False, **kwargs)
+        render_video(result, out, VideoOptions(progress=False, **kwargs))
     assert str(info.value) == str(checked.value)
     assert "\n" not in str(info.value)
     assert not list(tmp_path.iterdir())
@@ -317,7 +317,7 @@ def test_video_file_has_the_expected_frames_and_fps(backend, result, tmp_path):
     import imageio_ffmpeg
 
     out = tmp_path / "clip.mp4"
-    facts = render_video(result, out, size=SIZE, fps=FPS, speed=3.0, progress=False)
+    facts = render_video(result, out, VideoOptions(size=SIZE, fps=FPS, speed=3.0, progress=False))
     assert facts["path"] == str(out) and out.exists()
     assert facts["frames"] == math.floor(30.0 * FPS / 3.0) + 1 == 101
     assert facts["backend"] == backend
@@ -362,7 +362,9 @@ def test_gif_output(result, tmp_path):
     import imageio.v3 as iio
 
     out = tmp_path / "clip.gif"
-    facts = render_video(result, out, size=(160, 90), fps=5, speed=6.0, progress=False)
+    facts = render_video(
+        result, out, VideoOptions(size=(160, 90), fps=5, speed=6.0, progress=False)
+    )
     frames = iio.imread(out, index=None)
     assert frames.shape[0] == facts["frames"] == 26
     assert frames.shape[1:3] == (90, 160)
@@ -403,11 +405,8 @@ def test_video_is_titled_by_the_scenario_it_is_given(result, tmp_path):
     facts = render_video(
         dict(result.responses),
         out,
+        VideoOptions(size=(160, 90), fps=5, speed=6.0, progress=False),
         scenario=renamed,
-        size=(160, 90),
-        fps=5,
-        speed=6.0,
-        progress=False,
     )
     assert facts["ghost"] is True
     assert list(tmp_path.iterdir()) == [out]
@@ -435,7 +434,7 @@ def test_a_failing_render_leaves_no_file(result, tmp_path, monkeypatch, error):
     monkeypatch.setattr(VideoRenderer, "frame", failing)
     out = tmp_path / "clip.mp4"
     with pytest.raises(type(error)):
-        render_video(result, out, size=SIZE, fps=FPS, progress=False)
+        render_video(result, out, VideoOptions(size=SIZE, fps=FPS, progress=False))
     assert not out.exists()
     assert not list(tmp_path.iterdir()), "a temporary file was left behind"
 
@@ -443,7 +442,9 @@ def test_a_failing_render_leaves_no_file(result, tmp_path, monkeypatch, error):
 @pytest.mark.usefixtures("backend")
 def test_unknown_camera_names_the_option(result, tmp_path):
     with pytest.raises(VideoOptionError, match="^camera: unknown camera 'nope'"):
-        render_video(result, tmp_path / "c.mp4", size=SIZE, camera="nope", progress=False)
+        render_video(
+            result, tmp_path / "c.mp4", VideoOptions(size=SIZE, camera="nope", progress=False)
+        )
     assert not list(tmp_path.iterdir())
 
 

@@ -112,6 +112,10 @@ def test_summary_contents_and_json(tmp_path) -> None:
     )
     summary = summarize(res.scenario, res.responses)
     assert summary["parameters"] == SC.to_dict()
+    # the numerics the engines ran with, as resolved once for the scenario
+    num = summary["numerics"]
+    assert (num["output_step"], num["substeps"]) == (SC.output_step(), SC.substeps())
+    assert num["output_samples"] == SC.times().size == res.mujoco.time.size
     assert "mujoco" in summary["provenance"]["package_versions"]
     assert summary["agreement"]["mujoco vs reference:corrected"]["h1"]["nrmse"] == 0.0
     assert summary["tracking_error"]["max_abs"] == 0.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import subprocess
@@ -9,13 +10,11 @@ import sys
 
 import pytest
 
-from feeddrive_mj.engines import resolve
 from feeddrive_mj.inputs.presets import (
     PAPER_PRESETS,
     PRESETS,
     PROGRAM_PRESETS,
     paper_machine,
-    preset,
 )
 from feeddrive_mj.inputs.scenario import (
     MACHINE_FIELDS,
@@ -24,6 +23,7 @@ from feeddrive_mj.inputs.scenario import (
     ScenarioError,
     loads_scenario,
 )
+from feeddrive_mj.runs.scenarios import preset
 
 BASE = PRESETS["cycloidal-v0.01"].toml()
 
@@ -61,11 +61,17 @@ def test_paper_machine_values() -> None:
 @pytest.mark.parametrize("name", list(PRESETS))
 def test_presets_round_trip_and_pickle(name: str) -> None:
     sc = preset(name)
-    assert loads_scenario(sc.to_toml(), name=name) == sc
+    # the file records a resolved mode by its frequency and damping ratio (the mode number as
+    # a comment): it reads back as the same scenario but for that record
+    unnumbered = tuple(dataclasses.replace(s, mode=None) for s in sc.motion.shapers)
+    again = loads_scenario(sc.to_toml(), name=name)
+    assert again == dataclasses.replace(
+        sc, motion=dataclasses.replace(sc.motion, shapers=unnumbered)
+    )
     assert pickle.loads(pickle.dumps(sc)) == sc
     if name in PAPER_PRESETS + PROGRAM_PRESETS:  # the rule of docs/conventions.md
-        done = resolve(sc)  # a shaper given by mode: its frequency, hence T, from the modes
-        assert done.simulation.t_end >= done.motion.T + 40, "observe at least 40 after the stop"
+        # a shaper given by mode: its frequency, hence T, from the modes when it loaded
+        assert sc.simulation.t_end >= sc.motion.T + 40, "observe at least 40 after the stop"
 
 
 def test_si_preset_is_si_and_not_a_paper_scenario() -> None:

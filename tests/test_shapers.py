@@ -12,9 +12,7 @@ from feeddrive_reference import linear_modes, simulate
 
 from feeddrive_mj.analysis.residual import modal_amplitudes
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.engines import resolve
-from feeddrive_mj.inputs.presets import preset
-from feeddrive_mj.inputs.scenario import load_scenario, loads_scenario
+from feeddrive_mj.inputs.presets import preset as inputs_preset
 from feeddrive_mj.motion import program
 from feeddrive_mj.motion.shaper import (
     ShaperSpec,
@@ -25,6 +23,7 @@ from feeddrive_mj.motion.shaper import (
     residual_vibration,
 )
 from feeddrive_mj.runs.runner import run_many
+from feeddrive_mj.runs.scenarios import load_scenario, loads_scenario, preset
 
 # ---------------------------------------------------------------------------------- designs
 
@@ -165,43 +164,53 @@ def test_shaping_a_reversing_move_splits_at_its_new_velocity_zeros(tmp_path) -> 
 
 
 def test_mode_is_resolved_from_the_reference_modes_at_s_end() -> None:
+    # complete when loaded: the provider's mode, no half-valid scenario in between
     sc = preset("constant-acceleration-v0.01-zv")
-    assert not sc.motion.resolved
-    with pytest.raises(ScenarioError, match=r"^motion\.shaper\.mode: not resolved yet") as err:
-        sc.program()
-    assert "\n" not in str(err.value)
-    with pytest.raises(ScenarioError, match="not resolved"):
-        _ = sc.motion.T
-    done = resolve(sc)
-    (spec,) = done.motion.shapers
+    (spec,) = sc.motion.shapers
     unshaped = dataclasses.replace(sc, motion=dataclasses.replace(sc.motion, shapers=()))
     mode5 = linear_modes(unshaped, 0.8, variant="corrected")[4]  # table pitch
     assert spec.mode == 5
     assert (spec.frequency, spec.damping_ratio) == (mode5["frequency"], mode5["damping_ratio"])
     assert spec.frequency == pytest.approx(21.74, rel=1e-3)
-    assert resolve(done) is done  # nothing left to resolve
-    assert done.motion.T == 80.0 + math.pi / (spec.frequency * math.sqrt(1 - spec.damping_ratio**2))
+    assert sc.motion.T == 80.0 + math.pi / (spec.frequency * math.sqrt(1 - spec.damping_ratio**2))
+    assert sc.numerics.n_output == sc.times().size  # program, window and numerics all known
+    # without a provider, inputs/ refuses the mode in one line (it computes no modes)
+    with pytest.raises(ScenarioError, match=r"^motion\.shaper\.mode: resolving a mode") as err:
+        inputs_preset("constant-acceleration-v0.01-zv")
+    assert "\n" not in str(err.value)
+    unset = dataclasses.replace(spec, frequency=None)
+    unresolved = dataclasses.replace(sc.motion, shapers=(unset,))
+    with pytest.raises(ScenarioError, match=r"^motion\.shaper\.mode: a Scenario needs"):
+        dataclasses.replace(sc, motion=unresolved)
+    # the provider is asked once per load, with the machine unshaped, at s_end
+    calls = []
+
+    def modes(scenario, s):
+        calls.append((scenario.motion.shapers, s))
+        return linear_modes(scenario, s, variant="corrected")
+
+    again = inputs_preset("constant-acceleration-v0.01-zv", modes=modes)
+    assert calls == [((), 0.8)] and again == sc
 
 
 def test_mode_errors_are_one_line(tmp_path) -> None:
     text = preset("cycloidal-v0.04").to_toml()
     bad = text.replace("[cutting]", '[[motion.shaper]]\ntype = "ZV"\nmode = 6\n\n[cutting]')
     with pytest.raises(ScenarioError, match=r"motion\.shaper\.mode: the machine has 5 "):
-        resolve(loads_scenario(bad))
-    # T grows with the shaper: t_end is checked again once the frequency is known
+        loads_scenario(bad)
+    # T grows with the shaper: t_end is checked once, against the shaped move
     slow = text.replace("[cutting]", '[[motion.shaper]]\ntype = "ZVDD"\nmode = 1\n\n[cutting]')
-    slow = slow.replace("t_end = 60.0", "t_end = 21.0")
-    sc = loads_scenario(slow)  # valid until resolved: T_base = 20 < 21
+    slow = slow.replace("t_end = 60.0", "t_end = 21.0")  # T_base = 20 < 21 < the shaped T
     with pytest.raises(ScenarioError, match=r"simulation\.t_end: must exceed the travel time"):
-        resolve(sc)
+        loads_scenario(slow)
     # a given damping ratio wins over the mode's
     given = text.replace(
         "[cutting]", '[motion.shaper]\ntype = "ZV"\nmode = 2\ndamping_ratio = 0.0\n\n[cutting]'
     )
-    assert resolve(loads_scenario(given)).motion.shapers[0].damping_ratio == 0.0
+    assert loads_scenario(given).motion.shapers[0].damping_ratio == 0.0
 
 
-def test_the_runner_resolves_and_the_written_scenario_reruns_the_same_program(tmp_path) -> None:
+def test_the_loaded_scenario_runs_and_its_written_file_reruns_the_same_program(tmp_path) -> None:
     (res,) = run_many([preset("cycloidal-v0.04-zvd-ei")], ["reference:corrected"], processes=1)
     assert res.scenario.motion.resolved and [s.mode for s in res.scenario.motion.shapers] == [2, 5]
     res.write(tmp_path, plot=False)
@@ -316,7 +325,7 @@ def test_measured_robustness_follows_the_textbook_curve(single_mode, kind: str) 
     for err in (-0.2, 0.1):
         shaper = f'[motion.shaper]\ntype = "{kind}"\nfrequency = {w * (1 + err)!r}\n'
         shaper += f"damping_ratio = {zeta!r}\n"
-        sc = resolve(loads_scenario(_single_mode(shaper)))
+        sc = loads_scenario(_single_mode(shaper))
         out = simulate(sc)
         a, _ = _pitch_amplitude(out["t"], out["signals"]["h1"], out["equilibrium_end"]["h1"],
                                 sc.motion.T, modes)  # fmt: skip

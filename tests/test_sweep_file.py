@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.inputs.sweep import load_sweep, scenario_id, sweep_from_dict
+from feeddrive_mj.runs.scenarios import preset
 
 HERE = Path(__file__).resolve().parent
 

@@ -54,6 +54,7 @@ def summarize(scenario: Scenario, responses: Mapping[str, Response]) -> dict[str
     }
     if "mujoco" in responses:
         out["tracking_error"] = tracking_error(responses["mujoco"], sc)
+    out["numerics"] = sc.numerics.to_dict()  # the run's steps, grid and breakpoints
     out["parameters"] = sc.to_dict()
     out["provenance"] = provenance()
     return out

@@ -12,6 +12,7 @@ from feeddrive_mj.cli.parser import EXIT_FAILED
 
 if TYPE_CHECKING:
     from feeddrive_mj.inputs.scenario import Scenario
+    from feeddrive_mj.viz.video.options import VideoOptions
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -46,7 +47,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_presets(args: argparse.Namespace) -> int:
     """``feeddrive presets``; returns the exit status."""
-    from feeddrive_mj.inputs.presets import PRESETS, preset
+    from feeddrive_mj.inputs.presets import PRESETS
+    from feeddrive_mj.runs.scenarios import preset
 
     if args.show:
         preset(args.show)  # validates the name with a one-line error
@@ -77,23 +79,23 @@ def cmd_video(args: argparse.Namespace) -> int:
     """``feeddrive video``; returns the exit status."""
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
-    from feeddrive_mj.viz.video.options import check_options
+    from feeddrive_mj.viz.video.options import VideoOptions, check_options
     from feeddrive_mj.viz.video.render import render_video
 
-    options = dict(
+    options = VideoOptions(
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
     if args.compare:
-        check_options(args.out, **options)
+        check_options(args.out, options)
         check_writable_parent(args.out)
         return _compare_video(args, options)
     scenario = _scenario(args)
-    check_options(args.out, **options)  # bad options and a missing GL backend fail before the run
+    check_options(args.out, options)  # bad options and a missing GL backend fail before the run
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
     result = run(scenario, engine="both", budget=args.budget, progress=True)
-    facts = render_video(result, args.out, **options)
+    facts = render_video(result, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
         f"magnification {facts['magnification']:.3g})"
@@ -101,7 +103,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> int:
+def _mode_video(args: argparse.Namespace, scenario: Scenario, options: VideoOptions) -> int:
     """``feeddrive video --mode N --at S``: one linear mode, animated."""
     from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.runs.modes import modes_at
@@ -111,7 +113,7 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
         raise ScenarioError("mode: --mode N and --at S go together (mode N at table position S)")
     modes = modes_at(scenario, args.at)
     check_mode(modes, args.mode, args.at)
-    facts = render_mode_video(scenario, args.at, args.mode, modes, args.out, **options)
+    facts = render_mode_video(scenario, args.at, args.mode, modes, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, mode {facts['mode']['number']}: "
         f"{facts['mode']['label']}, magnification {facts['magnification']:.3g})"
@@ -151,12 +153,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
     from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
+    from feeddrive_mj.runs.scenarios import MODES
     from feeddrive_mj.runs.sweep import run_sweep
 
     if args.scheduler not in (None, "local") and args.workers is not None:
         raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
     names = engine_registry.expand(args.engine, args.reference_variant)
-    sweep = load_sweep(args.sweep_file)  # every point validated before anything runs
+    sweep = load_sweep(args.sweep_file, MODES)  # every point validated before anything runs
     report = run_sweep(
         sweep,
         args.out,
@@ -185,7 +188,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_FAILED if report.errors else 0
 
 
-def _compare_video(args: argparse.Namespace, options: dict) -> int:
+def _compare_video(args: argparse.Namespace, options: VideoOptions) -> int:
     """``feeddrive video --compare A B``: two programs side by side."""
     from feeddrive_mj.runs.runner import resolve_scenario, run_many
     from feeddrive_mj.viz.video.compare import check_comparable, check_size, render_comparison
@@ -194,7 +197,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
     a, b = run_many(scenarios, ["mujoco"], processes=2)
-    facts = render_comparison(a, b, args.out, **options)
+    facts = render_comparison(a, b, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "
         f"magnification {facts['magnification']:.3g})"

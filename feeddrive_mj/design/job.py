@@ -95,7 +95,7 @@ def run_design(
     """
     settings = settings or Settings()
     wall0 = time.perf_counter()
-    sc = engine_registry.resolve(resolve_scenario(scenario))
+    sc = resolve_scenario(scenario)
     engines = tuple(engine_registry.expand(engine, "corrected"))
     decider = REFERENCE if REFERENCE in engines else "mujoco"
     bar = _Progress(progress)

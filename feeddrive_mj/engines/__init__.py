@@ -13,15 +13,14 @@ engine is one module plus one entry in :data:`REGISTRY`. The MuJoCo entry import
 when it is first asked for, so reference-only runs never load it, and the reference loads SciPy
 only when it runs.
 
-:func:`resolve` fills in what a scenario leaves to the machine's modal analysis (a shaper's
-``mode = N``), so that every engine runs the same program; the runner calls it before it
-dispatches any job.
+:func:`reference_modes` is the modal provider that scenario loading resolves a shaper's
+``mode = N`` with (``feeddrive_mj.load_scenario`` and ``feeddrive_mj.preset`` inject it).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import Engine
@@ -113,33 +112,13 @@ def expand(engine: str = "both", reference_variant: str | Sequence[str] = "corre
     return names
 
 
-def resolve(scenario: Scenario) -> Scenario:
-    """The scenario with every shaper's ``mode = N`` replaced by that mode's frequency and (unless
-    given) damping ratio; the scenario itself when nothing is left to resolve.
-
-    The modes are the corrected reference's linear modes about the static equilibrium at s_end
-    (:func:`feeddrive_reference.linear_modes`), sorted by frequency, computed with the shapers
-    left out (the held table's modes do not depend on the program). The resolved shapers keep
-    the mode number as a record; the window is checked again against the longer move.
-
-    Raises
-    ------
-    ScenarioError
-        A mode number beyond the machine's modes, a mode's damping ratio outside a shaper's
-        range, or ``simulation.t_end`` no longer past the shaped move.
+def reference_modes(scenario: Scenario, s: float) -> list[dict[str, Any]]:
+    """The modal provider of scenario loading (``modes=`` of
+    :func:`feeddrive_mj.inputs.scenario.scenario_from_dict`): the corrected reference's
+    oscillatory linear modes about the static equilibrium with the table held at ``s``
+    (:func:`feeddrive_reference.linear_modes`), sorted by frequency. A shaper's ``mode = N`` is
+    resolved with it when the scenario is built, so that every engine runs the same program.
     """
-    motion = scenario.motion
-    if motion.resolved:
-        return scenario
     import feeddrive_reference
 
-    from feeddrive_mj.inputs import validate
-    from feeddrive_mj.motion.shaper import with_modes
-
-    unshaped = dataclasses.replace(scenario, motion=dataclasses.replace(motion, shapers=()))
-    modes = feeddrive_reference.linear_modes(unshaped, motion.s_end, variant="corrected")
-    done = dataclasses.replace(motion, shapers=with_modes(motion.shapers, modes))
-    given = {k: v for k, v in dataclasses.asdict(scenario.simulation).items() if v is not None}
-    scales = validate.loads(scenario.machine, done, scenario.cutting)
-    validate.simulation(given, done, scales)
-    return dataclasses.replace(scenario, motion=done)
+    return feeddrive_reference.linear_modes(scenario, s, variant="corrected")

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from importlib import resources
 
 from feeddrive_mj.inputs import toml_text
-from feeddrive_mj.inputs.scenario import Scenario, ScenarioError, loads_scenario
+from feeddrive_mj.inputs.scenario import ModalProvider, Scenario, ScenarioError, loads_scenario
 
 #: The paper's machine, Section 3 (dimensionless set of eq 22: m = k2 = L = 1). Each value's
 #: source is on its line.
@@ -119,9 +119,12 @@ class Preset:
         value, reason = self.rtol
         return f"rtol = {value!r}          # {reason}\n"
 
-    def scenario(self) -> Scenario:
-        """The preset, parsed and validated."""
-        return loads_scenario(self.toml(), name=self.name, source=f"preset {self.name}")
+    def scenario(self, modes: ModalProvider | None = None) -> Scenario:
+        """The preset, parsed and validated (``modes``: the modal provider of a shaper given
+        by ``mode = N``, :func:`~feeddrive_mj.inputs.scenario.scenario_from_dict`)."""
+        return loads_scenario(
+            self.toml(), name=self.name, source=f"preset {self.name}", modes=modes
+        )
 
 
 def _cyc(v_max: float, T: float) -> str:
@@ -291,14 +294,16 @@ PRESETS.update({p.name: p for p in _PROGRAMS})
 PROGRAM_PRESETS: tuple[str, ...] = tuple(p.name for p in _PROGRAMS)
 
 
-def preset(name: str) -> Scenario:
-    """The built-in scenario ``name`` (see :data:`PRESETS`)."""
+def preset(name: str, modes: ModalProvider | None = None) -> Scenario:
+    """The built-in scenario ``name`` (see :data:`PRESETS`; ``modes``: the modal provider a
+    preset shaped by ``mode = N`` needs, ``feeddrive_mj.preset`` passes the reference's)."""
     try:
-        return PRESETS[name].scenario()
+        spec = PRESETS[name]
     except KeyError:
         raise ScenarioError(
             f"preset: unknown name {name!r}; choose one of {', '.join(PRESETS)}"
         ) from None
+    return spec.scenario(modes)
 
 
 def paper_machine():

@@ -36,9 +36,10 @@ from __future__ import annotations
 
 import codecs
 import dataclasses
-import math
+import functools
 import stat
 import tomllib
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,8 @@ import numpy as np
 from feeddrive_mj.checks import ScenarioError, os_error_words
 from feeddrive_mj.inputs import toml_text, validate
 from feeddrive_mj.inputs.machine import MACHINE_FIELDS, Machine
+from feeddrive_mj.inputs.numerics import RunNumerics, grid_size, nice_floor
+from feeddrive_mj.inputs.numerics import resolve as resolve_numerics
 from feeddrive_mj.inputs.sections import (
     OUTPUT_POINTS_PER_PERIOD,
     RK4_STEPS_PER_PERIOD,
@@ -56,11 +59,13 @@ from feeddrive_mj.inputs.sections import (
     Simulation,
     Units,
 )
-from feeddrive_mj.inputs.timescales import ProgramScales, program_scales
+from feeddrive_mj.inputs.timescales import ProgramScales
 from feeddrive_mj.motion import MotionProgram
+from feeddrive_mj.motion.shaper import with_modes
 
 __all__ = [
     "MACHINE_FIELDS",
+    "ModalProvider",
     "OUTPUT_POINTS_PER_PERIOD",
     "RK4_STEPS_PER_PERIOD",
     "Cutting",
@@ -70,9 +75,11 @@ __all__ = [
     "ScenarioError",
     "Simulation",
     "Units",
+    "RunNumerics",
     "grid_size",
     "load_scenario",
     "loads_scenario",
+    "nice_floor",
     "scenario_from_dict",
     "uniform_grid",
 ]
@@ -89,62 +96,65 @@ class Scenario:
     units: Units = field(default_factory=Units)
     name: str = "scenario"
 
+    def __post_init__(self) -> None:
+        if not self.motion.resolved:  # no half-valid scenario: its program would not exist
+            raise ScenarioError(
+                "motion.shaper.mode: a Scenario needs every shaper's frequency; build it with "
+                "scenario_from_dict or load_scenario and a modal provider (modes=)"
+            )
+
     # ---------------------------------------------------------------- derived
     def program(self) -> MotionProgram:
-        """The motion program."""
+        """The motion program (built once per motion, :meth:`Motion.program`)."""
         return self.motion.program()
+
+    @functools.cached_property
+    def numerics(self) -> RunNumerics:
+        """The run's numerics, resolved once (:func:`.numerics.resolve`): time scale, output
+        grid, RK4 step, breakpoints on the step grid, cost. What the budget, the engines and
+        the outputs read."""
+        return resolve_numerics(self.machine, self.motion, self.simulation, self.program())
 
     @property
     def fastest_period(self) -> float:
         """``2 pi / Machine.natural_frequency_bound()`` [time]."""
-        return 2.0 * math.pi / self.machine.natural_frequency_bound()
+        return self.numerics.fastest_period
 
     def program_scales(self) -> ProgramScales:
         """The program's shortest time scale and peaks (:func:`.timescales.program_scales`)."""
-        return program_scales(self.motion)
+        return self.numerics.program
 
     def time_scale(self) -> tuple[float, str]:
-        """The shortest time scale a run resolves [time] and the key that sets it.
-
-        The machine's fastest period or the program's shortest time scale, whichever is
-        shorter (docs/scenario.md, "Numerical defaults").
-        """
-        prog = self.program_scales()
-        if prog.tau < self.fastest_period:
-            return prog.tau, prog.key
-        return self.fastest_period, self.machine.frequency_key()
+        """The shortest time scale a run resolves [time] and the key that sets it: the
+        machine's fastest period or the program's time scale, whichever is shorter."""
+        return self.numerics.time_scale, self.numerics.time_scale_key
 
     def output_step(self) -> float:
-        """Output grid spacing [time]: the scenario's, or a 1-2-5 value near time scale / 32."""
-        if self.simulation.output_step is not None:
-            return self.simulation.output_step
-        return nice_floor(self.time_scale()[0] / OUTPUT_POINTS_PER_PERIOD)
+        """Output grid spacing [time] (:attr:`numerics`)."""
+        return self.numerics.output_step
 
     def substeps(self) -> int:
-        """MuJoCo RK4 steps per output step: the given time step's, or the fewest that keep
-        each step within time scale / ``RK4_STEPS_PER_PERIOD``."""
-        dt_out = self.output_step()
-        if self.simulation.timestep is not None:
-            return max(1, round(dt_out / self.simulation.timestep))
-        h_max = self.time_scale()[0] / RK4_STEPS_PER_PERIOD
-        return max(1, math.ceil(dt_out / h_max - 1e-9))
+        """MuJoCo RK4 steps per output step (:attr:`numerics`)."""
+        return self.numerics.substeps
 
     def timestep(self) -> float:
-        """MuJoCo RK4 step [time], an exact divisor of the output step."""
-        return self.output_step() / self.substeps()
+        """MuJoCo RK4 step [time], an exact divisor of the output step (:attr:`numerics`)."""
+        return self.numerics.timestep
 
     def n_output(self) -> int:
-        """Number of output samples, t = 0 .. t_end inclusive."""
-        return grid_size(self.simulation.t_end, self.output_step())
+        """Number of output samples, t = 0 .. t_end inclusive (:attr:`numerics`)."""
+        return self.numerics.n_output
 
     def times(self) -> np.ndarray:
         """The uniform output grid ``k * output_step``, built by multiplication [time]."""
-        return uniform_grid(self.simulation.t_end, self.output_step())
+        return self.numerics.times()
 
-    def replace(self, **sections: Any) -> Scenario:
+    def replace(self, modes: ModalProvider | None = None, **sections: Any) -> Scenario:
         """A copy with sections replaced; keyword ``machine={'M': 0.1}`` updates single keys.
 
-        The result is validated like a file.
+        The result is validated like a file (``modes``: the modal provider a new shaper's
+        ``mode = N`` needs, :func:`scenario_from_dict`; the shapers of this scenario keep their
+        resolved frequencies).
         """
         data = self.to_dict()
         for section, value in sections.items():
@@ -152,7 +162,7 @@ class Scenario:
                 data[section] = {**data[section], **value}
             else:
                 data[section] = value
-        return scenario_from_dict(data)
+        return scenario_from_dict(data, modes=modes)
 
     # ---------------------------------------------------------------- serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -185,19 +195,6 @@ class Scenario:
         return toml_text.document({"name": d["name"]}, tables, comments)
 
 
-def grid_size(t_end: float, step: float) -> int:
-    """Number of points ``k * step`` in [0, t_end] (t_end counts within 1e-9 of a step).
-
-    Parameters
-    ----------
-    t_end : float
-        Last time of the grid [time].
-    step : float
-        Grid spacing [time].
-    """
-    return int(math.floor(t_end / step + 1e-9)) + 1
-
-
 def uniform_grid(t_end: float, step: float) -> np.ndarray:
     """The grid ``k * step``, k = 0 .. grid_size - 1, built by multiplication [time].
 
@@ -211,39 +208,67 @@ def uniform_grid(t_end: float, step: float) -> np.ndarray:
     return np.arange(grid_size(t_end, step), dtype=float) * step
 
 
-def nice_floor(x: float) -> float:
-    """Largest 1-2-5 x 10^k value <= x."""
-    e = math.floor(math.log10(x))
-    for mant in (5.0, 2.0, 1.0):
-        v = mant * 10.0**e
-        if v <= x * (1 + 1e-12):
-            return float(f"{v:.12g}")
-    return float(f"{10.0 ** (e - 1) * 5:.12g}")
+#: A modal provider: ``modes(scenario, s)``, the machine's oscillatory linear modes about the
+#: static equilibrium with the table held at ``s``, sorted by frequency, each a mapping with
+#: ``frequency`` [rad/time] and ``damping_ratio`` [-] (the scenario given has no shapers). The
+#: layers above inject it (``feeddrive_mj.engines.reference_modes``: the corrected reference's);
+#: this layer computes no modes of its own.
+ModalProvider = Callable[["Scenario", float], Sequence[Mapping[str, float]]]
 
 
 def scenario_from_dict(
-    data: dict[str, Any], name: str = "scenario", base_dir: str | Path | None = None
+    data: dict[str, Any],
+    name: str = "scenario",
+    base_dir: str | Path | None = None,
+    modes: ModalProvider | None = None,
 ) -> Scenario:
     """Validate a scenario given as a dict in the file layout (:mod:`.validate`, in file order).
 
     ``base_dir``: the folder that relative file paths (``motion.file``) are read from, the
-    scenario file's; None accepts absolute paths only.
+    scenario file's; None accepts absolute paths only. ``modes``: the modal provider that a
+    shaper's ``mode = N`` is resolved with (its frequency and, unless given, its damping ratio
+    at s_end); a scenario with such a shaper and no provider is refused with one line. The
+    result is complete: its program, window and numerics are known and checked once.
     """
     data = validate.sections(data)
     machine = validate.machine(data["machine"])
     folder = None if base_dir is None else Path(base_dir)
     motion = validate.motion(data["motion"], machine, folder)
     cutting = validate.cutting(data.get("cutting", {}))
-    scales = validate.loads(machine, motion, cutting)
-    simulation = validate.simulation(data["simulation"], motion, scales)
+    simulation = validate.simulation(data["simulation"])
     units = validate.units(data.get("units", {}))
-    return Scenario(
-        machine, motion, simulation, cutting, units, validate.name(data.get("name", name))
+    label = validate.name(data.get("name", name))
+    if not motion.resolved:
+        unshaped = Scenario(
+            machine, dataclasses.replace(motion, shapers=()), simulation, cutting, units, label
+        )
+        motion = _with_modes(unshaped, motion, modes)
+    scales = validate.loads(machine, motion, cutting)
+    validate.window(simulation, motion, scales)
+    sc = Scenario(machine, motion, simulation, cutting, units, label)
+    # the numerics from the scales validation found (computed once)
+    sc.__dict__["numerics"] = resolve_numerics(
+        machine, motion, simulation, motion.program(), scales
+    )
+    return sc
+
+
+def _with_modes(unshaped: Scenario, motion: Motion, modes: ModalProvider | None) -> Motion:
+    """``motion`` with every shaper's ``mode = N`` filled in from the provider's modes at
+    s_end (computed on the machine without the shapers: a held table's modes do not depend
+    on the program); the mode number stays as a record."""
+    if modes is None:
+        raise ScenarioError(
+            "motion.shaper.mode: resolving a mode needs the machine's linear modes; load the "
+            "scenario with feeddrive_mj.load_scenario (or pass a modal provider, modes=)"
+        )
+    return dataclasses.replace(
+        motion, shapers=with_modes(motion.shapers, modes(unshaped, motion.s_end))
     )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a TOML scenario file.
+def load_scenario(path: str | Path, modes: ModalProvider | None = None) -> Scenario:
+    """Read and validate a TOML scenario file (``modes``: see :func:`scenario_from_dict`).
 
     The file must be a regular file (a FIFO or device is refused before it is opened, so
     nothing waits on it) of at most :data:`MAX_FILE_BYTES`, in UTF-8 (a leading UTF-8 byte
@@ -256,7 +281,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     return loads_scenario(
-        read_text_file(path), name=path.stem, source=str(path), base_dir=path.parent.resolve()
+        read_text_file(path),
+        name=path.stem,
+        source=str(path),
+        base_dir=path.parent.resolve(),
+        modes=modes,
     )
 
 
@@ -312,8 +341,9 @@ def loads_scenario(
     name: str = "scenario",
     source: str = "<string>",
     base_dir: str | Path | None = None,
+    modes: ModalProvider | None = None,
 ) -> Scenario:
-    """Parse and validate a scenario from TOML text (``base_dir``: see
+    """Parse and validate a scenario from TOML text (``base_dir``, ``modes``: see
     :func:`scenario_from_dict`)."""
     if not isinstance(text, str):
         raise ScenarioError(f"{source}: a scenario is TOML text, got {type(text).__name__}")
@@ -321,4 +351,4 @@ def loads_scenario(
         data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML ({' '.join(str(exc).split())})") from None
-    return scenario_from_dict(data, name=name, base_dir=base_dir)
+    return scenario_from_dict(data, name=name, base_dir=base_dir, modes=modes)

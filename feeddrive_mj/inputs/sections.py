@@ -32,7 +32,8 @@ class Motion:
         (a tuple so that the scenario stays hashable and frozen).
     shapers : tuple of ShaperSpec
         ``[motion.shaper]`` / ``[[motion.shaper]]``, applied in turn (docs/programs.md). A
-        shaper given by ``mode`` is unresolved until :func:`feeddrive_mj.engines.resolve`.
+        shaper given by ``mode`` is unresolved until the scenario resolves it, when it is built
+        (:func:`feeddrive_mj.inputs.scenario.scenario_from_dict` with a modal provider).
     """
 
     profile: str
@@ -78,15 +79,26 @@ class Motion:
         return self.base_T + delay(self.shapers) if self.shapers else self.base_T
 
     def program(self) -> MotionProgram:
-        """The analytic motion program (the family's, shaped)."""
+        """The analytic motion program (the family's, shaped), built once per motion: a
+        tabulated move's spline is fitted once, however often the program is asked for."""
         self._check_resolved()
-        return build(self.profile, self.s_start, self.s_end, dict(self.options), self.shapers)
+        built = self.__dict__.get("_program")
+        if built is None:
+            built = build(self.profile, self.s_start, self.s_end, dict(self.options), self.shapers)
+            object.__setattr__(self, "_program", built)  # a cache: not a field, not compared
+        return built
+
+    def with_program(self, program: MotionProgram) -> Motion:
+        """This motion with its program already built (``program`` must be :meth:`program`'s:
+        validation builds it once and hands it on)."""
+        object.__setattr__(self, "_program", program)
+        return self
 
     def _check_resolved(self) -> None:
         if not self.resolved:
             raise ScenarioError(
                 "motion.shaper.mode: not resolved yet; resolve the scenario first "
-                "(feeddrive_mj.engines.resolve, which run and run_many call)"
+                "(a scenario built with a modal provider, e.g. feeddrive_mj.load_scenario)"
             )
 
     def to_dict(self) -> dict[str, Any]:

@@ -37,7 +37,12 @@ import numpy as np
 
 from feeddrive_mj.checks import ScenarioError, check_keys, number
 from feeddrive_mj.inputs.presets import preset
-from feeddrive_mj.inputs.scenario import Scenario, load_scenario, scenario_from_dict
+from feeddrive_mj.inputs.scenario import (
+    ModalProvider,
+    Scenario,
+    load_scenario,
+    scenario_from_dict,
+)
 
 #: Sections whose keys an axis or an override may name (``section.key``).
 SECTIONS = ("machine", "motion", "cutting", "simulation", "units")
@@ -115,8 +120,10 @@ def scenario_id(scenario: Scenario) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it).
+def load_sweep(path: str | Path, modes: ModalProvider | None = None) -> Sweep:
+    """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it;
+    ``modes``: the modal provider of a shaper given by ``mode = N``, resolved once, when the
+    base loads: the points keep its frequency).
 
     Raises
     ------
@@ -133,22 +140,29 @@ def load_sweep(path: str | Path) -> Sweep:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
     try:
-        return sweep_from_dict(data, base_dir=path.resolve().parent, source=str(path), text=text)
+        return sweep_from_dict(
+            data, base_dir=path.resolve().parent, source=str(path), text=text, modes=modes
+        )
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
 
 def sweep_from_dict(
-    data: Mapping[str, Any], base_dir: Path, source: str = "<sweep>", text: str = ""
+    data: Mapping[str, Any],
+    base_dir: Path,
+    source: str = "<sweep>",
+    text: str = "",
+    modes: ModalProvider | None = None,
 ) -> Sweep:
-    """Expand and validate a sweep given as a dict in the file's layout."""
+    """Expand and validate a sweep given as a dict in the file's layout (``modes``: see
+    :func:`load_sweep`)."""
     if not isinstance(data, Mapping):
         raise ScenarioError("sweep file: must be a table with [base] and [sweep]")
     tables = check_keys("sweep file", dict(data), {"base", "sweep"})
     for name in ("base", "sweep"):
         if name not in tables:
             raise ScenarioError(f"[{name}]: missing table (required)")
-    base, name = _base(tables["base"], base_dir)
+    base, name = _base(tables["base"], base_dir, modes)
     mode, axes = _axes(tables["sweep"])
     rows = _sample(tables["sweep"], axes) if mode == "sample" else _combine(mode, axes)
     keys = tuple(axes)
@@ -157,7 +171,7 @@ def sweep_from_dict(
         values = tuple(zip(keys, row, strict=True))
         where = f"point {i} ({', '.join(f'{k} = {v!r}' for k, v in values)})"
         try:
-            sc = scenario_from_dict(apply(base, dict(values)), name=name)
+            sc = scenario_from_dict(apply(base, dict(values)), name=name, modes=modes)
         except ScenarioError as exc:
             raise ScenarioError(f"{where}: {exc}") from None
         rid = scenario_id(sc)
@@ -208,7 +222,9 @@ def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dic
     return out
 
 
-def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
+def _base(
+    table: Any, base_dir: Path, modes: ModalProvider | None = None
+) -> tuple[dict[str, Any], str]:
     """``[base]``: a preset or a scenario file, keys to drop, then overrides; and its name."""
     if not isinstance(table, dict):
         raise ScenarioError(f"[base]: must be a table, got {table!r}")
@@ -218,11 +234,11 @@ def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
     if "preset" in flat:
         if not isinstance(flat["preset"], str):
             raise ScenarioError(f"[base] preset: must be a preset name, got {flat['preset']!r}")
-        sc = preset(flat["preset"])
+        sc = preset(flat["preset"], modes)
     else:
         if not isinstance(flat["scenario"], str):
             raise ScenarioError(f"[base] scenario: must be a file name, got {flat['scenario']!r}")
-        sc = load_scenario(base_dir / flat["scenario"])
+        sc = load_scenario(base_dir / flat["scenario"], modes)
     data = sc.to_dict()
     unset = flat.get("unset", [])
     if not isinstance(unset, list) or not all(isinstance(k, str) for k in unset):

@@ -20,7 +20,7 @@ from feeddrive_mj.inputs.timescales import (
     load_deflection,
     program_scales,
 )
-from feeddrive_mj.motion import COMMON_KEYS, Family, family
+from feeddrive_mj.motion import COMMON_KEYS, Family, MotionProgram, family
 from feeddrive_mj.motion.shaper import parse_shapers
 
 #: The sections of a scenario file.
@@ -91,8 +91,9 @@ def motion(table: Any, m: Machine, base_dir: Path | None = None) -> Motion:
                 )
         options = fam.parse(own)
         s_start, s_end = fam.endpoints(options)
-        _check_extent(fam, options, m)
-        return Motion(fam.profile, s_start, s_end, tuple(options.items()), shapers)
+        base = _check_extent(fam, options, m)
+        motion = Motion(fam.profile, s_start, s_end, tuple(options.items()), shapers)
+        return motion.with_program(base) if not shapers else motion
     for k in COMMON_KEYS:
         if k not in table:
             raise ScenarioError(f"motion.{k}: missing key")
@@ -122,9 +123,10 @@ def _path(key: str, value: Any, base_dir: Path | None) -> str:
     return str(path)
 
 
-def _check_extent(fam: Family, options: dict[str, Any], m: Machine) -> None:
+def _check_extent(fam: Family, options: dict[str, Any], m: Machine) -> MotionProgram:
     """A program whose travel may reverse stays on the base: V keeps one sign on each piece,
-    so the extremes of s lie at the ends of the move and at the pieces' ends inside it."""
+    so the extremes of s lie at the ends of the move and at the pieces' ends inside it.
+    Returns the (unshaped) program it built."""
     prog = fam.program(None, None, options)
     points = [(prog.s_start, 0.0), (prog.s_end, prog.duration)]
     for i, piece in enumerate(prog.pieces[1:-1], start=1):
@@ -136,6 +138,7 @@ def _check_extent(fam: Family, options: dict[str, Any], m: Machine) -> None:
                 f"motion.{key}: the move leaves the base, 0 <= s <= L - l = {m.L - m.l:g}; "
                 f"it reaches s = {s:.6g} at t = {t:.6g}"
             )
+    return prog
 
 
 def cutting(table: Any) -> Cutting:
@@ -163,28 +166,32 @@ def loads(m: Machine, mo: Motion, cu: Cutting) -> ProgramScales:
     return scales
 
 
-def simulation(table: Any, mo: Motion, scales: ProgramScales | None = None) -> Simulation:
-    """``[simulation]``: the window past the stop, steps that divide and resolve the program,
-    a tolerance SciPy keeps."""
+def simulation(table: Any) -> Simulation:
+    """``[simulation]``, its own rules: the keys, numbers > 0, a tolerance SciPy keeps, an
+    output step within the window (what depends on the program: :func:`window`)."""
     st = check_keys("simulation", table, SIMULATION_KEYS)
     if "t_end" not in st:
         raise ScenarioError("simulation.t_end: missing key (end of the observed window)")
     sim = Simulation(**{k: number(f"simulation.{k}", v, "pos") for k, v in st.items()})
-    # a shaper given by mode: T is known only once resolved (checked again then)
-    T = mo.T if mo.resolved else mo.base_T
-    if sim.t_end <= T:
-        raise ScenarioError(
-            f"simulation.t_end: must exceed the travel time T = {T:g}, got {sim.t_end:g}"
-        )
     lo, hi = RTOL_RANGE
     if sim.rtol is not None and not lo <= sim.rtol <= hi:
         raise ScenarioError(f"simulation.rtol: must lie in [{lo:.6g}, {hi:g}], got {sim.rtol:g}")
-    if sim.timestep is not None:
-        _timestep(sim, scales or program_scales(mo))
     if sim.output_step is not None and sim.output_step > sim.t_end / 10:
         raise ScenarioError(
             f"simulation.output_step: must be at most t_end / 10 = {sim.t_end / 10:g}"
         )
+    return sim
+
+
+def window(sim: Simulation, mo: Motion, scales: ProgramScales) -> Simulation:
+    """The window against the (resolved) program: past the stop, and a given time step that
+    divides the output step and resolves the program."""
+    if sim.t_end <= mo.T:
+        raise ScenarioError(
+            f"simulation.t_end: must exceed the travel time T = {mo.T:g}, got {sim.t_end:g}"
+        )
+    if sim.timestep is not None:
+        _timestep(sim, scales)
     return sim
 
 

@@ -14,6 +14,7 @@ profile names to families.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -222,8 +223,14 @@ class MotionProgram:
         """:meth:`piece_index` for an array of times (the one definition of the lookup)."""
         if side not in ("left", "right"):
             raise ValueError(f"side: must be 'left' or 'right', got {side!r}")
-        edges = np.array([p.t1 for p in self.pieces[:-1]])
-        return np.searchsorted(edges, t, side=side)
+        return np.searchsorted(self.edges, t, side=side)
+
+    @functools.cached_property
+    def edges(self) -> np.ndarray:
+        """The breakpoints as an array (read-only), for the piece lookup [time]."""
+        out = np.array(self.breakpoints, dtype=float)
+        out.setflags(write=False)
+        return out
 
     def evaluate(self, t: float | np.ndarray, piece: int | None = None) -> SVA:
         """Position, velocity and acceleration ``(s, V, a)`` at time(s) ``t``.
@@ -251,11 +258,15 @@ class MotionProgram:
         s = np.empty_like(t)
         v = np.empty_like(t)
         a = np.empty_like(t)
-        idx = self.piece_indices(t)
-        for i, p in enumerate(pieces):
-            mask = idx == i
-            if mask.any():
-                s[mask], v[mask], a[mask] = p.evaluate(t[mask])
+        # the times grouped by piece (stable: each group in the order given), only the pieces
+        # that hold a time visited: the cost grows with len(t) and the pieces, not their product
+        idx = self.piece_indices(t).ravel()
+        order = np.argsort(idx, kind="stable")
+        present, first = np.unique(idx[order], return_index=True)
+        ends = [*first[1:].tolist(), idx.size]
+        for i, lo, hi in zip(present.tolist(), first.tolist(), ends, strict=True):
+            where = np.unravel_index(order[lo:hi], t.shape)
+            s[where], v[where], a[where] = pieces[i].evaluate(t[where])
         return s, v, a
 
     def sliding_sign(self, piece: int) -> float:

@@ -124,30 +124,75 @@ def jerk_segments(
     return pieces, (s, v, a)
 
 
+def real_roots(polys: Sequence[Sequence[float]]) -> list[list[complex]]:
+    """The roots of each polynomial ``sum_k c_k x^k`` (trailing zero coefficients dropped), as
+    ``numpy.polynomial.polynomial.polyroots`` finds them (the same scaled companion matrix and
+    eigenvalue routine, sorted), the polynomials of one degree solved together: the cost grows
+    with the number of polynomials, not faster. A constant has no roots.
+    """
+    trimmed = []
+    for coeffs in polys:
+        c = [float(x) for x in coeffs]
+        while c and c[-1] == 0.0:
+            c.pop()
+        trimmed.append(c)
+    out: list[list[complex]] = [[] for _ in trimmed]
+    by_degree: dict[int, list[int]] = {}
+    for i, c in enumerate(trimmed):
+        if len(c) >= 2:
+            by_degree.setdefault(len(c) - 1, []).append(i)
+    for n, rows in by_degree.items():
+        c = np.array([trimmed[i] for i in rows])
+        if n == 1:
+            roots = (-c[:, 0] / c[:, 1])[:, None].astype(complex)
+        else:  # polycompanion(c)[::-1, ::-1], as polyroots builds it
+            mat = np.zeros((len(rows), n, n))
+            mat.reshape(len(rows), -1)[:, n :: n + 1] = 1.0
+            mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
+            roots = np.linalg.eigvals(mat[:, ::-1, ::-1])
+        roots = np.sort(roots, axis=1) if n > 1 else roots
+        for r, i in zip(roots.tolist(), rows, strict=True):
+            out[i] = r
+    return out
+
+
+def _real_inside(roots: list[complex], lo: float, hi: float) -> list[float]:
+    """The real parts of the roots that are real (to 1e-9) and lie in (lo, hi)."""
+    return [
+        r.real for r in roots if abs(r.imag) <= 1e-9 * max(1.0, abs(r.real)) and lo < r.real < hi
+    ]
+
+
 def velocity_zeros(piece: PolyPiece) -> list[float]:
-    """Times strictly inside ``piece`` where its velocity changes sign, sorted.
+    """Times strictly inside ``piece`` where its velocity changes sign, sorted
+    (:func:`velocity_zeros_many` of one piece)."""
+    return velocity_zeros_many([piece])[0]
+
+
+def velocity_zeros_many(pieces: Sequence[PolyPiece]) -> list[list[float]]:
+    """Per piece, the times strictly inside it where its velocity changes sign, sorted.
 
     A real root of V counts when V has opposite signs just before and just after it (a millionth
     of the piece away) and is there larger than 1e-9 of the piece's speed scale: a root that
     rounding makes of a V that only touches zero (at a program's rest ends) does not count.
+    The roots of all pieces are found together (:func:`real_roots`).
     """
-    v = np.trim_zeros(np.asarray(piece.v_coeffs, dtype=float), "b")
-    if v.size < 2:
-        return []
-    length = piece.t1 - piece.t0
-    scale = max(abs(horner(piece.v_coeffs, x)) for x in np.linspace(0.0, length, 9))
-    h = 1e-6 * length
-    out = []
-    for r in np.polynomial.polynomial.polyroots(v):
-        if abs(r.imag) > 1e-9 * max(1.0, abs(r.real)):
+    out: list[list[float]] = [[] for _ in pieces]
+    for k, (piece, roots) in enumerate(
+        zip(pieces, real_roots([p.v_coeffs for p in pieces]), strict=True)
+    ):
+        length = piece.t1 - piece.t0
+        h = 1e-6 * length
+        inside = _real_inside(roots, h, length - h)
+        if not inside:
             continue
-        tau = float(r.real)
-        if not h < tau < length - h:
-            continue
-        before, after = horner(piece.v_coeffs, tau - h), horner(piece.v_coeffs, tau + h)
-        if before * after < 0.0 and min(abs(before), abs(after)) > 1e-9 * scale:
-            out.append(piece.t0 + tau)
-    return sorted(out)
+        scale = max(abs(horner(piece.v_coeffs, x)) for x in np.linspace(0.0, length, 9))
+        for tau in inside:
+            before, after = horner(piece.v_coeffs, tau - h), horner(piece.v_coeffs, tau + h)
+            if before * after < 0.0 and min(abs(before), abs(after)) > 1e-9 * scale:
+                out[k].append(piece.t0 + tau)
+        out[k].sort()
+    return out
 
 
 def split(piece: PolyPiece, times: Sequence[float]) -> list[PolyPiece]:
@@ -163,15 +208,12 @@ def split(piece: PolyPiece, times: Sequence[float]) -> list[PolyPiece]:
 
 
 def peak_speed(pieces: Sequence[PolyPiece]) -> float:
-    """Largest |V| over polynomial pieces: at their ends or at a zero of the acceleration."""
+    """Largest |V| over polynomial pieces: at their ends or at a zero of the acceleration (the
+    zeros of all pieces found together, :func:`real_roots`)."""
     best = 0.0
-    for p in pieces:
-        taus = [0.0, p.t1 - p.t0]
-        acc = np.trim_zeros(np.asarray(p.a_coeffs), "b")
-        if acc.size > 1:
-            for r in np.polynomial.polynomial.polyroots(acc):
-                if abs(r.imag) <= 1e-9 * max(1.0, abs(r.real)) and 0.0 < r.real < taus[1]:
-                    taus.append(float(r.real))
+    for p, roots in zip(pieces, real_roots([p.a_coeffs for p in pieces]), strict=True):
+        length = p.t1 - p.t0
+        taus = [0.0, length, *_real_inside(roots, 0.0, length)]
         best = max(best, *(abs(horner(p.v_coeffs, tau)) for tau in taus))
     return best
 

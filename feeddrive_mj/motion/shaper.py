@@ -51,7 +51,7 @@ class ShaperSpec:
         One of :data:`TYPES`.
     frequency : float or None
         Undamped natural frequency of the mode to cancel [rad/time]; None while ``mode`` is not
-        yet resolved (:func:`feeddrive_mj.engines.resolve`).
+        yet resolved (a scenario resolves it when it is built, with its modal provider).
     damping_ratio : float or None
         Its damping ratio [-]; None: 0 with ``frequency``, the mode's own with ``mode``.
     tolerance : float or None
@@ -297,5 +297,6 @@ def residual_vibration(A: Sequence[float], t: Sequence[float], omega: float, zet
 
 _UNRESOLVED = (
     "motion.shaper.mode: not resolved yet; resolve the scenario first "
-    "(feeddrive_mj.engines.resolve, which the runner calls) to take the mode's frequency"
+    "(a scenario built with a modal provider, e.g. feeddrive_mj.load_scenario) to take the "
+    "mode's frequency"
 )

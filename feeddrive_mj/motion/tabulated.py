@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +23,7 @@ import numpy as np
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.motion.base import hold
 from feeddrive_mj.motion.family import Family, own_keys
-from feeddrive_mj.motion.poly import PolyPiece, peak_speed, sign_of, split, velocity_zeros
+from feeddrive_mj.motion.poly import PolyPiece, peak_speed, sign_of, split, velocity_zeros_many
 
 #: The header the file must have.
 HEADER = ("t", "s")
@@ -87,6 +87,15 @@ def read_samples(path: str | Path) -> tuple[tuple[float, ...], tuple[float, ...]
     return tuple(t), tuple(s)
 
 
+def write_samples(path: str | Path, t: Sequence[float], s: Sequence[float]) -> Path:
+    """Write a move file (header ``t,s``, each value the shortest decimal that reads back as
+    the same float64) that :func:`read_samples` reads back exactly; returns the path."""
+    path = Path(path)
+    rows = "".join(f"{float(a)!r},{float(b)!r}\n" for a, b in zip(t, s, strict=True))
+    path.write_text(",".join(HEADER) + "\n" + rows, encoding="utf-8")
+    return path
+
+
 def _parse(table: Mapping[str, Any]) -> dict[str, Any]:
     t = own_keys("tabulated", table, {"file"})
     if "file" not in t:
@@ -117,11 +126,15 @@ def spline_pieces(t: tuple[float, ...], s: tuple[float, ...]) -> list[PolyPiece]
 
     rest = [(1, 0.0), (2, 0.0)]
     pp = PPoly.from_spline(make_interp_spline(t, s, k=5, bc_type=(rest, rest)))
+    # the PPoly interval of each [lo, hi]: the knots repeat at the ends (intervals of zero
+    # length), so interval i starts at the last breakpoint equal to lo (one search, O(n log n))
+    starts = np.searchsorted(pp.x, np.asarray(t[:-1]), side="right") - 1
+    table = pp.c[::-1].T.tolist()  # one row of coefficients (c_0 first) per interval
     pieces = []
-    for lo, hi in zip(t[:-1], t[1:], strict=True):
-        # the PPoly interval [lo, hi] (the knots repeat at the ends: intervals of zero length)
-        i = int(np.flatnonzero((pp.x[:-1] == lo) & (pp.x[1:] == hi))[0])
-        coeffs = [float(c) for c in pp.c[::-1, i]]
+    for lo, hi, i in zip(t[:-1], t[1:], starts.tolist(), strict=True):
+        if not (pp.x[i] == lo and pp.x[i + 1] == hi):  # pragma: no cover - SciPy's layout
+            raise ValueError(f"spline: no interval [{lo!r}, {hi!r}] in the knots")
+        coeffs = list(table[i])
         if lo == t[0]:  # at rest at t = 0 exactly (the solve leaves rounding there)
             coeffs[0], coeffs[1], coeffs[2] = s[0], 0.0, 0.0
         pieces.append(PolyPiece(lo, hi, "spline", tuple(coeffs)))
@@ -130,9 +143,10 @@ def spline_pieces(t: tuple[float, ...], s: tuple[float, ...]) -> list[PolyPiece]
 
 def _build(s_start: float, s_end: float, T: float, options: Mapping[str, Any]):
     t, s = options["samples"]
+    spline = spline_pieces(t, s)
     pieces = []
-    for p in spline_pieces(t, s):
-        pieces.extend(split(p, velocity_zeros(p)))
+    for p, zeros in zip(spline, velocity_zeros_many(spline), strict=True):
+        pieces.extend(split(p, zeros))
     signs = tuple(sign_of(p) for p in pieces) + (0.0,)
     return (*pieces, hold(T, s_end)), signs, peak_speed(pieces)
 

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.inputs.timescales import piece_scales
 from feeddrive_mj.runs import interrupts
 
 #: The default budget of one scenario's run: MuJoCo RK4 steps, reference right-hand-side
@@ -27,6 +26,9 @@ BUDGET = {"rk4_steps": 1e7, "reference_fev": 1e7, "memory": 2.0 * 2**30}
 #: calibration tolerance (the paper's presets: 8.5 to 9.0 at rtol 1e-10).
 REFERENCE_FEV_PER_RADIAN = 10.0
 REFERENCE_FEV_RTOL = 1e-10
+#: The reference's right-hand-side evaluations per segment: each program piece starts DOP853
+#: afresh (its first-step choice and a step or more of 12 stages on a short piece).
+REFERENCE_FEV_PER_SEGMENT = 30.0
 #: DOP853's steps grow as rtol^(-1/8) (its order).
 REFERENCE_ORDER = 8
 #: Peak memory per output sample [bytes]: shared by the run (summary, CSV text, figure) and per
@@ -61,43 +63,30 @@ class Estimate:
 
 
 def estimate(scenario: Scenario, engines: Sequence[str]) -> Estimate:
-    """The cost of running ``scenario`` on the registry names ``engines``."""
-    sc = scenario
-    n = sc.n_output()
-    rk4 = 0.0
-    if "mujoco" in engines:
-        rk4 = float(n - 1) * sc.substeps() + split_steps(sc)
+    """The cost of running ``scenario`` on the registry names ``engines``, from its resolved
+    numerics (``scenario.numerics``: samples, RK4 steps, the reference's radians and
+    segments)."""
+    nu = scenario.numerics
+    n = nu.n_output
+    rk4 = float(nu.rk4_steps) if "mujoco" in engines else 0.0
     n_ref = sum(1 for e in engines if e.startswith("reference"))
-    fev = n_ref * reference_fev(sc) if n_ref else 0.0
+    fev = n_ref * reference_fev(scenario) if n_ref else 0.0
     memory = n * (BYTES_PER_SAMPLE + BYTES_PER_SAMPLE_ENGINE * len(engines))
     return Estimate(n, rk4, fev, float(memory))
 
 
-def split_steps(scenario: Scenario) -> int:
-    """The extra MuJoCo steps: one per breakpoint inside the window that falls inside a step
-    (a breakpoint within 1e-9 steps of a step boundary starts that step instead)."""
-    sc = scenario
-    h = sc.timestep()
-    n = 0
-    for tb in sc.program().breakpoints:
-        k = tb / h
-        if tb <= sc.simulation.t_end and abs(k - round(k)) > 1e-9:
-            n += 1
-    return n
-
-
 def reference_fev(scenario: Scenario) -> float:
-    """Estimated right-hand-side evaluations of one reference run."""
+    """Estimated right-hand-side evaluations of one reference run: per radian of the fastest
+    motion (:attr:`RunNumerics.radians`) and per segment (each starts DOP853 afresh)."""
     with interrupts.deferred():  # SciPy loads here (see .interrupts)
         from feeddrive_reference import DEFAULT_RTOL
 
-    sc = scenario
+    sc, nu = scenario, scenario.numerics
     rtol = sc.simulation.rtol if sc.simulation.rtol is not None else DEFAULT_RTOL
-    radians = sc.simulation.t_end * sc.machine.natural_frequency_bound()
-    # the program's own oscillations, piece by piece
-    radians += sum(2.0 * math.pi * d / tau for d, tau, _, _ in piece_scales(sc.program()))
-    tolerance = (REFERENCE_FEV_RTOL / rtol) ** (1.0 / REFERENCE_ORDER)
-    return REFERENCE_FEV_PER_RADIAN * radians * max(1.0, tolerance)
+    tolerance = max(1.0, (REFERENCE_FEV_RTOL / rtol) ** (1.0 / REFERENCE_ORDER))
+    return (REFERENCE_FEV_PER_RADIAN * nu.radians + REFERENCE_FEV_PER_SEGMENT * nu.segments) * (
+        tolerance
+    )
 
 
 def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Estimate:
@@ -112,12 +101,12 @@ def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Es
     if not (math.isfinite(factor) and factor > 0):
         raise ScenarioError(f"budget: must be a finite number > 0, got {factor!r}")
     est = estimate(scenario, engines)
-    sc = scenario
-    t_end = sc.simulation.t_end
+    nu = scenario.numerics
+    t_end = nu.t_end
     steps = [
-        ("rk4_steps", est.rk4_steps, "MuJoCo RK4 steps", _step_key(sc), sc.timestep()),
-        ("reference_fev", est.reference_fev, "reference evaluations", _span_key(sc), None),
-        ("memory", est.memory, "bytes of memory", _sample_key(sc), sc.output_step()),
+        ("rk4_steps", est.rk4_steps, "MuJoCo RK4 steps", nu.step_key, nu.timestep),
+        ("reference_fev", est.reference_fev, "reference evaluations", nu.span_key, None),
+        ("memory", est.memory, "bytes of memory", nu.sample_key, nu.output_step),
     ]
     over = [(item[1] / (BUDGET[item[0]] * factor), *item) for item in steps]
     worst = max(over)
@@ -136,33 +125,6 @@ def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Es
             f"the budget (--budget {_nice_ceil(need)})"
         )
     return est
-
-
-def _blame_window(sc: Scenario) -> bool:
-    """Whether the window, not the step, makes the run long: t_end beyond 10 move times."""
-    return sc.simulation.t_end > 10.0 * sc.motion.T
-
-
-def _step_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    return "simulation.timestep" if sc.simulation.timestep is not None else sc.time_scale()[1]
-
-
-def _sample_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    if sc.simulation.output_step is not None:
-        return "simulation.output_step"
-    return sc.time_scale()[1]
-
-
-def _span_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    if sc.simulation.rtol is not None:
-        return "simulation.rtol"
-    return sc.machine.frequency_key()
 
 
 def _nice_ceil(x: float) -> str:

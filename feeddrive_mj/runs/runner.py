@@ -10,8 +10,8 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 from feeddrive_mj import engines as engine_registry
-from feeddrive_mj.inputs.presets import PRESETS, preset
-from feeddrive_mj.inputs.scenario import Scenario, ScenarioError, load_scenario
+from feeddrive_mj.inputs.presets import PRESETS
+from feeddrive_mj.inputs.scenario import Scenario, ScenarioError
 from feeddrive_mj.results import Response
 from feeddrive_mj.runs import budget as budget_mod
 from feeddrive_mj.runs import interrupts
@@ -19,10 +19,12 @@ from feeddrive_mj.runs.checks import check_result
 from feeddrive_mj.runs.executor import ExecutorLike, map_unordered
 from feeddrive_mj.runs.jobs import Job, call
 from feeddrive_mj.runs.result import RunResult
+from feeddrive_mj.runs.scenarios import load_scenario, preset
 
 
 def resolve_scenario(scenario: Scenario | str | Path) -> Scenario:
-    """A Scenario from a Scenario, a preset name or a TOML path."""
+    """A Scenario from a Scenario, a preset name or a TOML path (loaded complete: a shaper's
+    ``mode = N`` resolved, :mod:`feeddrive_mj.runs.scenarios`)."""
     if isinstance(scenario, Scenario):
         return scenario
     if isinstance(scenario, str) and scenario in PRESETS:
@@ -94,8 +96,8 @@ def run_many(
     budget, check, progress : as for :func:`run`; every scenario is checked against the budget
         before any job starts.
 
-    Each scenario is resolved first (:func:`feeddrive_mj.engines.resolve`: a shaper's
-    ``mode = N`` becomes that mode's frequency), and the results hold the resolved scenarios.
+    A scenario is complete when built (a shaper's ``mode = N`` resolved when it loads,
+    :mod:`feeddrive_mj.runs.scenarios`): every engine and the analysis run the same program.
     """
     return run_groups(
         [(scenarios, engines)], processes, on_done, budget=budget, check=check, progress=progress
@@ -119,8 +121,7 @@ def run_groups(
     slowest engine first and the pool ends on short jobs, with no worker idle while another
     finishes a long one.
     """
-    # every engine and the analysis see the same program: modes resolved once, here
-    grouped = [([engine_registry.resolve(sc) for sc in scs], list(engs)) for scs, engs in groups]
+    grouped = [(list(scs), list(engs)) for scs, engs in groups]
     if any(not engs for _, engs in grouped):
         raise ScenarioError("engine: give at least one engine to run")
     for name in dict.fromkeys(e for _, engs in grouped for e in engs):

@@ -1,8 +1,8 @@
 """The motion program as a figure: s, V, a and the jerk, breakpoints marked (``feeddrive
 program``).
 
-Draws a program only (no engine runs); a shaper given by ``mode`` is resolved first
-(:func:`feeddrive_mj.engines.resolve`, the reference's modal analysis).
+Draws a program only (no engine runs); the scenario is complete (a shaper given by ``mode``
+was resolved when it loaded).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.engines import resolve
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion import MotionProgram
 from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
@@ -55,7 +54,6 @@ def facts(program: MotionProgram) -> dict[str, Any]:
 
 def plot_program(scenario: Scenario):
     """The figure (four axes sharing t) and the facts of the scenario's program."""
-    scenario = resolve(scenario)
     program = scenario.program()
     T = program.duration
     curves = sampled(program, 1.1 * T)
@@ -100,7 +98,6 @@ def save_program_figure(scenario: Scenario, path: str | Path) -> dict[str, Any]:
     fmt = path.suffix.lstrip(".").lower()
     if fmt not in FORMATS:
         raise ScenarioError(f"--out: must end in .{' or .'.join(FORMATS)}, got {path.name!r}")
-    scenario = resolve(scenario)
     fig, f = plot_program(scenario)
     save_figure(fig, path, provenance_metadata(scenario))
     return {**f, "path": str(path)}

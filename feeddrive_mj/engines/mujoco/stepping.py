@@ -9,13 +9,12 @@ The stepping (:func:`run`): ``mj_forward`` + ``mj_RungeKutta(m, d, 4)`` (what ``
 with RK4, minus its checks) with the control callback of
 :mod:`feeddrive_mj.engines.mujoco.engine` installed. Times are built by multiplication
 (``t_k + j h``), never by accumulation. The piece changes only at step boundaries: a breakpoint
-inside a step splits that step (:func:`program_events`), so that no step straddles a
+inside a step splits that step (:func:`events`), so that no step straddles a
 discontinuity of the program.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -26,11 +25,9 @@ from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
 from feeddrive_mj.engines.mujoco.statics import equilibrium, equilibrium_values
+from feeddrive_mj.inputs.numerics import Breakpoint, place_breakpoints
 from feeddrive_mj.inputs.scenario import Scenario, uniform_grid
 from feeddrive_mj.motion import MotionProgram
-
-#: Breakpoints closer than this fraction of a step to a step boundary are that boundary.
-_SNAP = 1e-9
 
 #: An event of :func:`run`: ``(step, kind, t_break, piece)``; kind 0 switches to ``piece`` at
 #: the start of step ``step``, kind 1 splits that step at ``t_break`` and switches there.
@@ -59,32 +56,17 @@ class SimulationError(RuntimeError):
 def program_events(program: MotionProgram, times: np.ndarray, substeps: int) -> list[Event]:
     """The program's breakpoints as events of :func:`run`: step boundaries or splits.
 
-    Breakpoint ``pieces[i].t0`` (i >= 1) switches to piece ``i``; within ``_SNAP`` steps of a
-    step boundary it is that boundary (kind 0), otherwise it splits its step (kind 1).
-    Breakpoints after the last grid point are left out.
+    The placement is :func:`feeddrive_mj.inputs.numerics.place_breakpoints` (what a
+    scenario's numerics hold, :func:`events`); this places them for any grid ``times``.
     """
-    dt_out = float(times[1] - times[0])
-    h = dt_out / substeps
-    t_end = float(times[-1])
-    events: list[Event] = []
-    for index, piece in enumerate(program.pieces[1:], start=1):
-        tb = piece.t0
-        if tb > t_end + _SNAP * h:
-            break
-        k = min(int(math.floor(tb / dt_out)), len(times) - 1)
-        # the step holding tb: start times tk + j h (built by multiplication, as in run)
-        j = int(math.floor((tb - float(times[k])) / h))
-        j = min(max(j, 0), substeps - 1)
-        i = k * substeps + j
-        t_i = float(times[k]) + j * h
-        t_i1 = float(times[k]) + (j + 1) * h
-        if abs(tb - t_i) <= _SNAP * h:
-            events.append((i, 0, None, index))
-        elif abs(t_i1 - tb) <= _SNAP * h:
-            events.append((i + 1, 0, None, index))
-        else:
-            events.append((i, 1, tb, index))
-    return events
+    placed = place_breakpoints(program, float(times[1] - times[0]), substeps, len(times))
+    return events(placed)
+
+
+def events(breakpoints: Sequence[Breakpoint]) -> list[Event]:
+    """Placed breakpoints as events of :func:`run` (kind 1: split the step at the time)."""
+    return [(b.step, 1, b.time, b.piece) if b.split else (b.step, 0, None, b.piece)
+            for b in breakpoints]  # fmt: skip
 
 
 # long: the stepping loop in one piece, the definition _native.c transcribes side by side.
@@ -285,8 +267,8 @@ def simulate(
 
     The table starts at rest in the static equilibrium at ``s_start`` (gravity and cutting
     force), then follows the motion program exactly (f_P from the callback); fixed-step RK4
-    with ``scenario.substeps()`` steps of ``scenario.timestep()`` per output step, stepping
-    onto every breakpoint of the program.
+    with the scenario's resolved numerics (``scenario.numerics``: substeps RK4 steps per
+    output step, the breakpoints placed on the step grid), stepping onto every breakpoint.
 
     Parameters
     ----------
@@ -309,8 +291,9 @@ def simulate(
     SimulationError
         On a non-finite state or a MuJoCo warning (one line naming the scenario and time).
     """
-    times = scenario.times()
-    substeps = scenario.substeps()
+    nu = scenario.numerics
+    times = nu.times()
+    substeps = nu.substeps
     engine = ScenarioEngine(scenario, diagnostics=diagnostics, path=path)
     program = engine.program
     with control_callback(engine.callback):
@@ -319,8 +302,9 @@ def simulate(
         _, res_start = equilibrium(engine, scenario.motion.s_start)
         eq_start = equilibrium_values(engine)
         engine.set_piece(program.piece_index(float(times[0])))
-        events = program_events(program, times, substeps)
-        rec, diag, n_steps, n_split = run(engine, times, substeps, events, diagnostics)
+        rec, diag, n_steps, n_split = run(
+            engine, times, substeps, events(nu.breakpoints), diagnostics
+        )
     signals = _signals(engine, rec)
     assert set(signals) == set(SIGNALS)
     s_prog, _, a_prog = program.evaluate(times)
@@ -336,9 +320,9 @@ def simulate(
             "mujoco_path": engine.path,
             "model": "physics only (no geoms, drawing tendons, sensors, cameras)",
             "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
-            "timestep": scenario.timestep(),
+            "timestep": nu.timestep,
             "substeps": substeps,
-            "output_step": scenario.output_step(),
+            "output_step": nu.output_step,
             "steps": n_steps,
             "split_steps": n_split,
             "tracking_error": float(np.max(np.abs(signals["s"] - s_prog)) / L),

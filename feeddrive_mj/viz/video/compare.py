@@ -9,8 +9,11 @@ same colours, against the time since the stop.
 Both machines are drawn with the same factor X, and what X multiplies is each run's deviation
 from its own static equilibrium at s_end (the vibration; the static sag is left out, so that a
 factor large enough to show a residual vibration of 1e-10 does not draw the sag as metres).
-The automatic X draws the larger of the two runs' deviations in the window as 5 % of the
-table length (:func:`.scene.auto_magnification` on both at once).
+The automatic X comes from what the video shows, the deviations after the stop: it draws the
+stiller run's largest deviation as 5 % of the table length (:func:`compare_magnification`),
+so that a design's residual of 1e-10 beside the paper's program's 1e-8 is visible, and the
+louder run larger by their ratio, within the rotation bound. The panel labels the traces A
+and B and gives both peaks.
 """
 
 from __future__ import annotations
@@ -18,25 +21,40 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.inputs.scenario import Machine, Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
 from feeddrive_mj.viz.finished import FinishedRun, mujoco_response
 from feeddrive_mj.viz.style import COMPARE_RGB, axis_label
-from feeddrive_mj.viz.video.encode import VideoOptionError, VideoWriter, check_output_path
-from feeddrive_mj.viz.video.options import check_fps, check_options, default_speed, parse_size
+from feeddrive_mj.viz.video.encode import VideoOptionError, check_output_path, encode
+from feeddrive_mj.viz.video.options import (
+    VideoOptions,
+    check_options,
+    default_speed,
+    nice,
+    parse_size,
+)
 from feeddrive_mj.viz.video.panel import Curve, Panel
 from feeddrive_mj.viz.video.render import PANEL_FRACTION, VideoRenderer
-from feeddrive_mj.viz.video.scene import magnification
+from feeddrive_mj.viz.video.scene import (
+    MAX_AUTO_ROTATION,
+    auto_magnification,
+    deflections,
+    magnification,
+    max_rotation,
+)
 
 #: The deflections drawn as deviations from the equilibrium at s_end (s stays true scale).
 DEVIATED = ("h1", "h3", "h5", "theta_M", "theta_B")
+#: The two programs' labels, left and right.
+LABELS = ("A", "B")
 #: Height of the colour strip that marks each half [fraction of the frame height].
 STRIP_FRACTION = 0.008
 
@@ -98,82 +116,99 @@ def render_comparison(
     a: FinishedRun,
     b: FinishedRun,
     out: str | os.PathLike[str],
-    *,
-    magnify: float | None = None,
-    fps: int = 30,
-    size: tuple[int, int] | str = (1280, 720),
-    speed: float | None = None,
-    camera: str | None = None,
-    progress: bool = True,
+    options: VideoOptions | None = None,
 ) -> dict[str, Any]:
     """Render two finished runs (each with a ``"mujoco"`` response) side by side.
 
-    The options are those of :func:`~.render.render_video`; the width must be divisible by 4
-    (two halves of even width). Returns ``path``, ``frames``, ``fps``, ``magnification``,
-    ``speed``, ``t_start`` (the stop the video starts at), ``size`` and ``backend``.
+    The options are those of :func:`~.render.render_video` (:class:`~.options.VideoOptions`);
+    the width must be divisible by 4 (two halves of even width). Returns ``path``, ``frames``,
+    ``fps``, ``magnification``, ``speed``, ``t_start`` (the stop the video starts at), ``size``,
+    ``backend`` and ``peaks`` (each run's largest deviation after the stop, A and B).
     """
-    backend = check_options(out, magnify=magnify, fps=fps, size=size, speed=speed, camera=camera)
+    opt, backend = check_options(out, options or VideoOptions())
     check_comparable(a.scenario, b.scenario)
-    path, (w, h), fps_i = check_output_path(out), check_size(size), check_fps(fps)
+    path, (w, h) = check_output_path(out), check_size(opt.pixels)
     t_start, t_end = _window(a, b)
     runs = [after_stop(mujoco_response(r), t_start, t_end) for r in (a, b)]
-    x, _ = magnification(runs, a.scenario.machine, magnify)
-    speed = speed if speed is not None else default_speed(t_end - t_start)
+    x = compare_magnification(runs, a.scenario.machine, opt.magnify)
+    speed = opt.speed if opt.speed is not None else default_speed(t_end - t_start)
     panel_h = 2 * int(round(h * PANEL_FRACTION / 2))
     halves = [
-        VideoRenderer(
-            {"mujoco": r},
-            (w // 2, h - panel_h),
-            scenario=f.scenario,
-            magnify=x,
-            fps=fps_i,
-            speed=speed,
-            camera=camera,
-            ghost=False,
-            panel=False,
-        )
+        VideoRenderer({"mujoco": r}, (w // 2, h - panel_h), scenario=f.scenario, magnify=x,
+                      fps=opt.fps, speed=speed, camera=opt.camera, ghost=False, panel=False)
         for r, f in zip(runs, (a, b), strict=True)
-    ]
+    ]  # fmt: skip
     try:
         n = min(vr.n_frames for vr in halves)
-        panel = _panel(a, b, runs, (w, panel_h), x, speed, t_start, t_end - t_start)
+        peaks = [peak_deviation(r, a.scenario.machine) for r in runs]
+        panel = _panel(a, b, runs, (w, panel_h), x, speed, t_start, t_end - t_start, peaks)
         meta = {
             "title": f"feeddrive-mj: {a.scenario.name} vs {b.scenario.name}",
             "comment": json.dumps(
                 {"A": provenance(a.scenario), "B": provenance(b.scenario)}, sort_keys=True
             ),
         }
-        _encode(halves, panel, path, (w, h), fps_i, n, meta, progress)
+        encode(path, (w, h), opt.fps, _frames(halves, panel, (w, h), n), n, meta, opt.progress)
     finally:
         for vr in halves:
             vr.close()
     return {
         "path": str(path),
         "frames": n,
-        "fps": fps_i,
+        "fps": opt.fps,
         "magnification": x,
         "speed": speed,
         "t_start": t_start,
         "size": (w, h),
         "backend": backend,
+        "peaks": dict(zip(LABELS, peaks, strict=True)),
     }
 
 
-def _panel(a, b, runs, size, x, speed, t_start, duration) -> Panel:
+def peak_deviation(resp: Response, machine: Machine) -> float:
+    """The largest spring deflection of a run as shown (deviations after the stop) [length]."""
+    return max(float(np.max(np.abs(v))) for v in deflections(resp, machine).values())
+
+
+def compare_magnification(
+    runs: Sequence[Response], machine: Machine, magnify: float | None = None
+) -> float:
+    """The one factor X both halves are drawn with, from what the video shows: each run's
+    deviations after the stop.
+
+    The automatic X makes the stiller run's residual vibration visible: it is
+    :func:`~.scene.auto_magnification` of that run alone (its largest deviation drawn as
+    :data:`~.scene.AUTO_MAGNIFY_FRACTION` of the table length), capped so that no magnified
+    rotation of either run exceeds :data:`~.scene.MAX_AUTO_ROTATION`; the other run is drawn
+    larger by the ratio of their residuals. A given ``magnify`` is checked against both.
+    """
+    if magnify is None:
+        peaks = [peak_deviation(r, machine) for r in runs]
+        still = [r for r, p in zip(runs, peaks, strict=True) if p > 0.0]
+        if still:
+            stillest = min(still, key=lambda r: peak_deviation(r, machine))
+            x = auto_magnification([stillest], machine)
+            rot = max_rotation(runs)
+            if rot > 0.0 and x * rot > MAX_AUTO_ROTATION:
+                x = MAX_AUTO_ROTATION / rot
+                x = nice(x, (1.0, 2.0, 2.5, 5.0), "floor") if x >= 1.0 else x
+            magnify = x
+    return magnification(runs, machine, magnify)[0]
+
+
+def _panel(a, b, runs, size, x, speed, t_start, duration, peaks) -> Panel:
     sc = a.scenario
+    names = [f"{label}: {f.scenario.name}" for label, f in zip(LABELS, (a, b), strict=True)]
     curves = [
-        Curve(f"A: {f.scenario.name}", r.time, r.signals["h1"], rgb)
-        for f, r, rgb in zip((a, b), runs, COMPARE_RGB, strict=True)
+        Curve(name, r.time, r.signals["h1"], rgb)
+        for name, r, rgb in zip(names, runs, COMPARE_RGB, strict=True)
     ]
     lines = [
         "A (left) against B (right)",
-        f"deviations from rest \u00d7 {x:.3g}",
+        f"deviations from rest \u00d7 {x:.3g} (peak A {peaks[0]:.2g}, B {peaks[1]:.2g})",
         f"t = 0 at the stop, T = {t_start:g}; {speed:g} {sc.units.time}/s",
     ]
-    legend = [
-        (f"A: {a.scenario.name}", COMPARE_RGB[0], 1.0),
-        (f"B: {b.scenario.name}", COMPARE_RGB[1], 1.0),
-    ]
+    legend = [(name, rgb, 1.0) for name, rgb in zip(names, COMPARE_RGB, strict=True)]
     y_label = axis_label(runs[0], "h1").replace("$h_1$", "$h_1 - h_{1,eq}$")
     return Panel(*size, curves, duration, lines, legend, t_unit=sc.units.time, y_label=y_label)
 
@@ -189,18 +224,12 @@ def compose(halves: list[np.ndarray], panel: np.ndarray, strip: int) -> np.ndarr
     return frame
 
 
-def _encode(halves, panel, path, size, fps, n, meta, progress) -> None:
-    from tqdm import tqdm
-
+def _frames(halves, panel, size, n) -> Iterator[np.ndarray]:
+    """The comparison's frames in order."""
     w, h = size
     strip = max(2, int(math.ceil(STRIP_FRACTION * h)))
     panel_img = np.empty((panel.height, w, 3), dtype=np.uint8)
-    with (
-        VideoWriter(path, size, fps, meta) as writer,
-        tqdm(total=n, desc=f"video {path.name}", unit="frame", disable=not progress) as bar,
-    ):
-        for k in range(n):
-            views = [vr.frame(k) for vr in halves]
-            panel.draw(panel_img, float(halves[0].times[k]))
-            writer.write(compose(views, panel_img, strip))
-            bar.update(1)
+    for k in range(n):
+        views = [vr.frame(k) for vr in halves]
+        panel.draw(panel_img, float(halves[0].times[k]))
+        yield compose(views, panel_img, strip)

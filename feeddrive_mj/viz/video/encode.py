@@ -15,7 +15,9 @@ from __future__ import annotations
 import contextlib
 import os
 import subprocess
+import sys
 import tempfile
+from collections.abc import Iterable
 from fractions import Fraction
 from pathlib import Path
 
@@ -236,3 +238,30 @@ class VideoWriter:
             if self._log is not None:
                 self._log.close()
                 self._log = None
+
+
+def encode(
+    path: Path,
+    size: tuple[int, int],
+    fps: int,
+    frames: Iterable[np.ndarray],
+    total: int,
+    metadata: dict[str, str] | None = None,
+    progress: bool = True,
+) -> int:
+    """Write ``frames`` (``total`` of them, each (height, width, 3) uint8) into ``path`` with a
+    progress bar on stderr: the one encode loop of every video (a run's, a mode's, a
+    comparison's). Returns the number of frames written."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=f"video {path.name}", unit="frame", file=sys.stderr,
+               disable=not progress, dynamic_ncols=True)  # fmt: skip
+    try:
+        with VideoWriter(path, size, fps, metadata) as writer:
+            for frame in frames:
+                writer.write(frame)
+                bar.update(1)
+            bar.set_postfix_str("encoding")
+        return writer.frames
+    finally:
+        bar.close()

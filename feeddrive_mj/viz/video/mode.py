@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -39,8 +38,13 @@ from feeddrive_mj.viz.style import (
     MUJOCO_RGB,
     SYMBOLS,
 )
-from feeddrive_mj.viz.video.encode import VideoOptionError, VideoWriter, check_output_path
-from feeddrive_mj.viz.video.options import check_fps, check_options, check_positive, parse_size
+from feeddrive_mj.viz.video.encode import VideoOptionError, check_output_path, encode
+from feeddrive_mj.viz.video.options import (
+    VideoOptions,
+    check_fps,
+    check_options,
+    check_positive,
+)
 from feeddrive_mj.viz.video.panel import Curve, Panel
 from feeddrive_mj.viz.video.render import VideoRenderer, _format_factor
 
@@ -189,13 +193,7 @@ def render_mode_video(
     number: int,
     modes: Mapping[str, Sequence[Mode]],
     out: str | os.PathLike[str],
-    *,
-    magnify: float | None = None,
-    fps: int = 30,
-    size: tuple[int, int] | str = (1280, 720),
-    speed: float | None = None,
-    camera: str | None = None,
-    progress: bool = True,
+    options: VideoOptions | None = None,
 ) -> dict[str, Any]:
     """Render mode ``number`` at table position ``s`` offscreen into an MP4 or GIF file.
 
@@ -212,7 +210,7 @@ def render_mode_video(
         required, a reference drawn as the ghost.
     out : path
         ``FILE.mp4`` or ``FILE.gif``, written atomically.
-    magnify, fps, size, speed, camera, progress
+    options : VideoOptions, optional
         As :func:`~.render.render_video`; ``speed`` defaults to one period per
         :data:`SECONDS_PER_PERIOD` seconds.
 
@@ -223,26 +221,15 @@ def render_mode_video(
         ``size``, ``mode`` (number, label, frequency [rad/time], damping ratio), ``s``,
         ``ghost``, ``backend``.
     """
-    from tqdm import tqdm
-
-    backend = check_options(out, magnify=magnify, fps=fps, size=size, speed=speed, camera=camera)
-    path, wh = check_output_path(out), parse_size(size)
-    with ModeVideoRenderer(
-        scenario, s, number, modes, wh, magnify=magnify, fps=fps, speed=speed, camera=camera
-    ) as vr:
+    opt, backend = check_options(out, options or VideoOptions())
+    path = check_output_path(out)
+    with ModeVideoRenderer(scenario, s, number, modes, opt.pixels, magnify=opt.magnify,
+                           fps=opt.fps, speed=opt.speed, camera=opt.camera) as vr:  # fmt: skip
         meta = {
             "title": f"feeddrive-mj: {scenario.name}, mode {vr.mode.number} at s = {s:g}",
             "comment": json.dumps(provenance(scenario), sort_keys=True),
         }
-        bar = tqdm(total=vr.n_frames, desc=f"video {path.name}", unit="frame", file=sys.stderr,
-                   disable=not progress, dynamic_ncols=True)  # fmt: skip
-        try:
-            with VideoWriter(path, vr.size, vr.fps, meta) as writer:
-                for frame in vr.frames():
-                    writer.write(frame)
-                    bar.update(1)
-        finally:
-            bar.close()
+        encode(path, vr.size, vr.fps, vr.frames(), vr.n_frames, meta, opt.progress)
         return {
             "path": str(path),
             "frames": vr.n_frames,
@@ -250,7 +237,7 @@ def render_mode_video(
             "magnification": vr.magnify,
             "speed": vr.speed,
             "duration_s": vr.n_frames / vr.fps,
-            "size": wh,
+            "size": vr.size,
             "mode": {
                 "number": vr.mode.number,
                 "label": vr.mode.label,

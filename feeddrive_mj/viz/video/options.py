@@ -1,8 +1,10 @@
-"""The video's options: validation (one-line errors naming the option) and the default speed.
+"""The video's options: one object for every video, validation (one-line errors naming the
+option) and the default speed.
 
-:func:`check_options` validates every option of :func:`feeddrive_mj.viz.video.render.render_video`
-and chooses the OpenGL backend without rendering anything, so a caller can fail fast before it
-runs the engines (``feeddrive video`` does).
+:class:`VideoOptions` holds the options of every video (a run's, a mode's, a comparison's);
+:func:`check_options` validates them with the output path and chooses the OpenGL backend
+without rendering anything, so a caller can fail fast before it runs the engines (``feeddrive
+video`` does), and every video checks them the same way.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from feeddrive_mj.viz.video.backend import select_backend
@@ -91,25 +94,63 @@ def check_fps(fps: Any) -> int:
     return int(fps)
 
 
-def check_options(
-    out: str | os.PathLike[str],
-    *,
-    magnify: float | None = None,
-    fps: int = 30,
-    size: tuple[int, int] | str = (1280, 720),
-    speed: float | None = None,
-    camera: str | None = None,
-) -> str:
-    """Validate the options of a video and choose the OpenGL backend; nothing is rendered.
+@dataclass(frozen=True)
+class VideoOptions:
+    """The options of every video (a run's, a mode's, a comparison's), in one object.
 
-    The arguments are those of :func:`~feeddrive_mj.viz.video.render.render_video`. A camera
-    name is only checked for its type here: whether the scene has it is known once the render
-    model is built.
+    Parameters
+    ----------
+    magnify : float, optional
+        Deflection factor X [-]; default automatic (:func:`~.scene.auto_magnification`).
+    fps : int
+        Frame rate [1/s], a whole number in :data:`FPS_RANGE`.
+    size : (int, int) or "WxH"
+        Frame size [px], both even, within :data:`SIZE_RANGE`.
+    speed : float, optional
+        Playback speed [time units per second of video]; default: each video's own.
+    camera : str, optional
+        One camera of models/scene.xml drawn alone; default the machine view over the close-up.
+    progress : bool
+        Show a progress bar on stderr.
+    """
+
+    magnify: float | None = None
+    fps: int = 30
+    size: tuple[int, int] | str = (1280, 720)
+    speed: float | None = None
+    camera: str | None = None
+    progress: bool = True
+
+    def checked(self) -> VideoOptions:
+        """The options validated and normalised (size a pair, fps an int, floats); one line
+        naming the option otherwise (:class:`VideoOptionError`)."""
+        if self.camera is not None and (not isinstance(self.camera, str) or not self.camera):
+            raise VideoOptionError(f"camera: must be a camera name, got {self.camera!r}")
+        return VideoOptions(
+            magnify=check_positive("magnify", self.magnify),
+            fps=check_fps(self.fps),
+            size=parse_size(self.size),
+            speed=check_positive("speed", self.speed),
+            camera=self.camera,
+            progress=bool(self.progress),
+        )
+
+    @property
+    def pixels(self) -> tuple[int, int]:
+        """The frame size (width, height) [px] of checked options."""
+        return parse_size(self.size)
+
+
+def check_options(out: str | os.PathLike[str], options: VideoOptions) -> tuple[VideoOptions, str]:
+    """Validate a video's output path and options and choose the OpenGL backend; nothing is
+    rendered. A camera name is only checked for its type here: whether the scene has it is
+    known once the render model is built.
 
     Returns
     -------
-    str
-        The backend :func:`~feeddrive_mj.viz.video.backend.select_backend` chose.
+    (VideoOptions, str)
+        The checked options (:meth:`VideoOptions.checked`) and the backend
+        :func:`~feeddrive_mj.viz.video.backend.select_backend` chose.
 
     Raises
     ------
@@ -119,13 +160,8 @@ def check_options(
         No headless OpenGL backend works; the message says what to install.
     """
     check_output_path(out)
-    parse_size(size)
-    check_fps(fps)
-    check_positive("magnify", magnify)
-    check_positive("speed", speed)
-    if camera is not None and (not isinstance(camera, str) or not camera):
-        raise VideoOptionError(f"camera: must be a camera name, got {camera!r}")
-    return select_backend()
+    checked = options.checked()
+    return checked, select_backend()
 
 
 def nice(x: float, mantissas: Sequence[float], mode: str) -> float:

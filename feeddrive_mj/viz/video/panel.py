@@ -149,6 +149,7 @@ class Panel:
 
         self.width, self.height = width, height
         self.curves = list(curves)
+        self.legend = list(legend)  # (text, colour, alpha) per entry, as drawn
         dpi = 100.0
         scale = height / 200.0  # font sizes are tuned for a 200 px panel (1280x720 video)
         fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor=PANEL_BG)

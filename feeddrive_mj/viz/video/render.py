@@ -2,9 +2,9 @@
 ghost, and a panel with the h1 traces.
 
 >>> import feeddrive_mj
->>> from feeddrive_mj.viz.video.render import render_video
+>>> from feeddrive_mj.viz.video.render import VideoOptions, render_video
 >>> result = feeddrive_mj.run("cycloidal-v0.04", engine="both")    # doctest: +SKIP
->>> render_video(result, "out/v004.mp4")                            # doctest: +SKIP
+>>> render_video(result, "out/v004.mp4", VideoOptions(fps=30))      # doctest: +SKIP
 {'path': 'out/v004.mp4', 'frames': 361, 'fps': 30, 'magnification': 1000.0, ...}
 
 The video draws a run that is already finished and never runs an engine: it takes the
@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -48,10 +47,11 @@ from feeddrive_mj.viz.style import (
     axis_label,
 )
 from feeddrive_mj.viz.video.backend import OffscreenRenderer
-from feeddrive_mj.viz.video.encode import VideoOptionError, VideoWriter, check_output_path
+from feeddrive_mj.viz.video.encode import VideoOptionError, check_output_path, encode
 from feeddrive_mj.viz.video.layout import layout_views, world_to_pixel
 from feeddrive_mj.viz.video.options import (
     MAX_FRAMES,
+    VideoOptions,
     check_fps,
     check_options,
     check_positive,
@@ -62,12 +62,10 @@ from feeddrive_mj.viz.video.panel import Curve, Panel
 from feeddrive_mj.viz.video.scene import build_render_model, joint_values, magnification
 
 if TYPE_CHECKING:
-    from pathlib import Path
-
     from feeddrive_mj.inputs.scenario import Scenario
     from feeddrive_mj.results import Response
 
-__all__ = ["PANEL_FRACTION", "VideoRenderer", "render_video"]
+__all__ = ["PANEL_FRACTION", "VideoOptions", "VideoRenderer", "render_video"]
 
 #: Fraction of the frame height used by the information panel under the 3D view.
 PANEL_FRACTION = 0.28
@@ -305,14 +303,9 @@ def _make_panel(vr: VideoRenderer, mj: Response, reference: Response | None) -> 
 def render_video(
     run: FinishedRun | Mapping[str, Response],
     out: str | os.PathLike[str],
+    options: VideoOptions | None = None,
     *,
     scenario: Scenario | None = None,
-    magnify: float | None = None,
-    fps: int = 30,
-    size: tuple[int, int] | str = (1280, 720),
-    speed: float | None = None,
-    camera: str | None = None,
-    progress: bool = True,
 ) -> dict[str, Any]:
     """Render a finished run offscreen into an MP4 (H.264) or GIF file.
 
@@ -326,21 +319,11 @@ def render_video(
     out : path
         ``FILE.mp4`` or ``FILE.gif``. Written to a temporary name beside it and renamed on
         success; nothing is left under either name on failure or KeyboardInterrupt.
+    options : VideoOptions, optional
+        Magnification, frame rate, size, speed, camera, progress bar
+        (:class:`~.options.VideoOptions`; default its defaults).
     scenario : Scenario, optional
         The scenario of a mapping of responses; the video's title and provenance describe it.
-    magnify : float, optional
-        Deflection factor X [-]; default automatic (:func:`~.scene.auto_magnification`).
-    fps : int
-        Frame rate [1/s].
-    size : (int, int) or "WxH"
-        Frame size [px], both even.
-    speed : float, optional
-        Playback speed [time units per second of video]; default :func:`~.options.default_speed`.
-    camera : str, optional
-        One camera of models/scene.xml ("side", "overview", "closeup") drawn alone; default:
-        the whole-machine view over the close-up that follows the table.
-    progress : bool
-        Show tqdm progress bars on stderr.
 
     Returns
     -------
@@ -360,46 +343,25 @@ def render_video(
         ffmpeg failed.
     """
     finished = as_finished(run, scenario)
-    backend = check_options(out, magnify=magnify, fps=fps, size=size, speed=speed, camera=camera)
-    path, wh, fps_i = check_output_path(out), parse_size(size), check_fps(fps)
-    with VideoRenderer(finished, wh, magnify=magnify, fps=fps_i, speed=speed, camera=camera) as vr:
-        _encode(vr, path, finished.scenario, progress)
+    opt, backend = check_options(out, options or VideoOptions())
+    path, sc = check_output_path(out), finished.scenario
+    with VideoRenderer(finished, opt.pixels, magnify=opt.magnify, fps=opt.fps, speed=opt.speed,
+                       camera=opt.camera) as vr:  # fmt: skip
+        meta = {
+            "title": f"feeddrive-mj: {sc.name}",
+            "comment": json.dumps(provenance(sc), sort_keys=True),
+        }
+        encode(path, vr.size, vr.fps, vr.frames(), vr.n_frames, meta, opt.progress)
         return {
             "path": str(path),
             "frames": vr.n_frames,
-            "fps": fps_i,
+            "fps": vr.fps,
             "magnification": vr.magnify,
             "speed": vr.speed,
-            "duration_s": vr.n_frames / fps_i,
-            "size": wh,
-            "camera": camera if camera is not None else "machine+closeup",
+            "duration_s": vr.n_frames / vr.fps,
+            "size": vr.size,
+            "camera": opt.camera if opt.camera is not None else "machine+closeup",
             "backend": backend,
             "max_magnified_rotation": vr.max_magnified_rotation,
             "ghost": vr.rm.ghost is not None,
         }
-
-
-def _encode(vr: VideoRenderer, path: Path, scenario: Scenario, progress: bool) -> None:
-    """Render every frame into ``path`` (titled and tagged by the scenario), with a progress bar."""
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=vr.n_frames,
-        desc=f"video {path.name}",
-        unit="frame",
-        file=sys.stderr,
-        disable=not progress,
-        dynamic_ncols=True,
-    )
-    try:
-        meta = {
-            "title": f"feeddrive-mj: {scenario.name}",
-            "comment": json.dumps(provenance(scenario), sort_keys=True),
-        }
-        with VideoWriter(path, vr.size, vr.fps, meta) as writer:
-            for frame in vr.frames():
-                writer.write(frame)
-                bar.update(1)
-            bar.set_postfix_str("encoding")
-    finally:
-        bar.close()
