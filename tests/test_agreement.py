@@ -129,6 +129,7 @@ def test_unlike_scenarios_are_unlike_the_paper() -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_history_agreement(results, name: str) -> None:
     res = results[name]
     agree = agreement(res.mujoco, res.reference, res.scenario)
@@ -139,6 +140,7 @@ def test_history_agreement(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_peak_h1_agreement(results, name: str) -> None:
     res = results[name]
     agree = agreement(res.mujoco, res.reference, res.scenario)
@@ -147,6 +149,7 @@ def test_peak_h1_agreement(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_tracking(results, name: str) -> None:
     res = results[name]
     err = tracking_error(res.mujoco, res.scenario)["max_over_L"]
@@ -154,6 +157,7 @@ def test_tracking(results, name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
 def test_equilibria_agree(results, name: str) -> None:
     """Both engines start from (and end at) the same static equilibrium."""
     res = results[name]
@@ -168,6 +172,7 @@ def test_equilibria_agree(results, name: str) -> None:
             assert abs(mj - ref) <= EQ_TOL * scale, f"{name} {which} {key}: {mj} vs {ref}"
 
 
+@pytest.mark.slow
 def test_signals_are_finite_and_on_one_grid(results) -> None:
     for name, res in results.items():
         assert np.array_equal(res.mujoco.time, res.reference.time), name

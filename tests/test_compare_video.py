@@ -20,7 +20,7 @@ from feeddrive_mj.viz.style import COMPARE_RGB
 from feeddrive_mj.viz.video import compare
 from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
 from feeddrive_mj.viz.video.options import VideoOptions
-from feeddrive_mj.viz.video.scene import AUTO_MAGNIFY_FRACTION, auto_magnification, deflections
+from feeddrive_mj.viz.video.scene import MAX_AUTO_ROTATION, auto_magnification, max_rotation
 
 SIZE = (320, 180)
 FPS = 5
@@ -116,11 +116,11 @@ def test_the_magnification_shows_the_stiller_run_and_the_traces_are_labelled_a_a
     peaks = [compare.peak_deviation(d, machine) for d in devs]
     assert peaks[1] < peaks[0] / 5  # the shaped move (B) is the stiller
     x = compare.compare_magnification(devs, machine)
-    assert x == auto_magnification([devs[1]], machine)
-    assert x > auto_magnification(devs, machine)  # the louder run no longer sets it
-    # B's largest deviation drawn at 5 % of l (within the 1-2-2.5-5 rounding down)
-    drawn = x * max(float(np.max(np.abs(v))) for v in deflections(devs[1], machine).values())
-    assert 0.4 * AUTO_MAGNIFY_FRACTION * machine.l <= drawn <= AUTO_MAGNIFY_FRACTION * machine.l
+    loud = auto_magnification(devs, machine)  # what the louder run alone would allow
+    still = auto_magnification([devs[1]], machine)  # B's deviation drawn as 5 % of l
+    cap = MAX_AUTO_ROTATION / max_rotation(devs)  # the louder run may not turn further
+    assert loud < x <= still and x <= cap
+    assert x == still or x >= 0.4 * cap  # B's own factor unless the rotation bound holds it
     assert compare.compare_magnification(devs, machine, magnify=3.0) == 3.0  # a given X stays
     panel = compare._panel(a, b, devs, (320, 60), x, 1.0, 20.0, 10.0, peaks)
     assert [c.label for c in panel.curves] == ["A: cycloid", "B: shaped"]

@@ -210,6 +210,7 @@ def test_mode_errors_are_one_line(tmp_path) -> None:
     assert loads_scenario(given).motion.shapers[0].damping_ratio == 0.0
 
 
+@pytest.mark.slow
 def test_the_loaded_scenario_runs_and_its_written_file_reruns_the_same_program(tmp_path) -> None:
     (res,) = run_many([preset("cycloidal-v0.04-zvd-ei")], ["reference:corrected"], processes=1)
     assert res.scenario.motion.resolved and [s.mode for s in res.scenario.motion.shapers] == [2, 5]
@@ -283,6 +284,7 @@ def single_mode():
     return sc, modes, a0
 
 
+@pytest.mark.slow
 def test_single_mode_machine_has_one_mode_in_h1(single_mode) -> None:
     sc, modes, a0 = single_mode
     w = math.sqrt(sc.machine.k1 * sc.machine.l**2 / (2 * sc.machine.I_M))  # rigid-base pitch
@@ -297,6 +299,7 @@ def test_single_mode_machine_has_one_mode_in_h1(single_mode) -> None:
     assert residual < 1e-7  # the five modes describe the free vibration (linear: small motion)
 
 
+@pytest.mark.slow
 def test_zv_on_its_mode_leaves_vibration_at_the_engines_error_level(single_mode) -> None:
     """Both engines: the ZV-shaped move leaves 1e-7 of the unshaped move's pitch vibration.
 
@@ -315,6 +318,7 @@ def test_zv_on_its_mode_leaves_vibration_at_the_engines_error_level(single_mode)
 
 
 @pytest.mark.parametrize("kind", ["ZV", "ZVD", "EI"])
+@pytest.mark.slow
 def test_measured_robustness_follows_the_textbook_curve(single_mode, kind: str) -> None:
     """Residual ratio against frequency error: designed at (1 + err) times the true frequency,
     the measured pitch amplitude over the unshaped one equals V(omega, zeta) of the impulse
