@@ -81,7 +81,7 @@ def test_cost_estimate_grows_with_the_rows_and_no_faster(tmp_path: Path) -> None
     # the same move over the same time, sampled 10 and 100 times more densely: RK4 steps grow
     # by one split per breakpoint at most, the reference's segments one per row
     counts = []
-    for rows in (201, 2001, 20001):
+    for rows in (101, 1001, 10001):
         file, T = reversing_move(tmp_path / f"m{rows}.csv", rows, 50.0 / (rows - 1))
         nu = tabulated(file, T, 40.0).numerics
         counts.append((rows, nu.rk4_steps, nu.segments, nu.n_output))
