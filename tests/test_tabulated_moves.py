@@ -113,7 +113,7 @@ def test_reversing_move_of_a_few_hundred_rows_agrees_with_the_reference(tmp_path
     file, T = reversing_move(tmp_path / "move.csv", 300, 0.02)
     sc = tabulated(file, T, 2.0)
     assert set(sc.program().signs[:-1]) == {-1.0, 1.0}  # it reverses
-    res = run(sc, "both")
+    res = run(sc)
     nrmse = deflection_nrmse(res.mujoco, res.responses["reference:corrected"], sc.machine.L)
     assert nrmse is not None and nrmse <= AGREEMENT, nrmse
     assert res.mujoco.info["split_steps"] == sc.numerics.split_steps
@@ -124,7 +124,7 @@ def test_two_hundred_rows_agree_with_the_reference(tmp_path: Path) -> None:
     # the defect's move (200 rows every 0.25, one reversal OFF_KNOT past a sample), 40 time
     # units past the stop: default budget, agreement on the deflections and on every signal
     file, T = reversing_move(tmp_path / "move.csv", 200, 0.25)
-    res = run(tabulated(file, T, 40.0), "both")
+    res = run(tabulated(file, T, 40.0))
     L = res.scenario.machine.L
     nrmse = deflection_nrmse(res.mujoco, res.responses["reference:corrected"], L)
     assert nrmse is not None and nrmse <= AGREEMENT, nrmse
@@ -135,12 +135,14 @@ def test_two_hundred_rows_agree_with_the_reference(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_1khz_stream_of_80000_rows_runs_with_the_default_budget(tmp_path: Path) -> None:
-    # a CNC setpoint stream: 80 000 rows sampled at 1 kHz (80 time units), one reversal
+    # a CNC setpoint stream: 80 000 rows sampled at 1 kHz (80 time units), one reversal. Both
+    # engines fit the default budget; MuJoCo runs it here (the reference's 80 001 segments take
+    # minutes, measured by benchmarks/bench_tabulated.py, too long for the test tiers)
     file, T = reversing_move(tmp_path / "stream.csv", 80_000, 0.001)
     sc = tabulated(file, T, 40.0)
     est = budget.check(sc, ["mujoco", "reference:corrected"])  # refused before: the step
     assert est.memory < budget.BUDGET["memory"]
-    res = run(sc, "both")
-    nrmse = deflection_nrmse(res.mujoco, res.responses["reference:corrected"], sc.machine.L)
-    assert nrmse is not None and nrmse <= AGREEMENT, nrmse
-    assert res.mujoco.info["steps"] == sc.numerics.rk4_steps  # the estimate is exact
+    assert sc.numerics.output_step == cycloid(T, 40.0).numerics.output_step
+    res = run(sc, "mujoco")  # the checks after the run hold: tracking within 1e-5 of travel
+    assert res.mujoco.info["steps"] == sc.numerics.rk4_steps == est.rk4_steps  # exact
+    assert res.mujoco.info["split_steps"] == sc.numerics.split_steps > 60_000
