@@ -18,9 +18,8 @@ import pytest
 
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, PROGRAM_PRESETS
-from feeddrive_mj.inputs.scenario import loads_scenario
 from feeddrive_mj.runs.runner import run_many
-from feeddrive_mj.runs.scenarios import preset
+from feeddrive_mj.runs.scenarios import loads_scenario, preset
 
 CONTRACT = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
 CONTRACT_TOL = 1e-6
