@@ -18,9 +18,11 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
+from feeddrive_mj.design.cost import design_cost
 from feeddrive_mj.design.modal import coefficients, contributions, dominant_modes, modal_basis
 from feeddrive_mj.design.modal import shares as mode_shares
 from feeddrive_mj.design.plan import (
@@ -43,6 +45,11 @@ from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike
 from feeddrive_mj.runs.runner import resolve_scenario
+
+
+class DesignError(RuntimeError):
+    """A design that cannot rank any program on this scenario (one line saying why)."""
+
 
 Runs = Mapping[Hashable, Measured]
 
@@ -80,8 +87,12 @@ def run_design(
     optimize: bool = False,
     workers: ExecutorLike = None,
     progress: bool = True,
+    *,
+    budget: float = 1.0,
 ) -> tuple[dict[str, Any], Plan, dict[str, float]]:
     """Run the design study of a scenario (a Scenario, a preset name or a TOML path).
+
+    The cost is checked before the first run (:func:`.cost.design_cost`, ``budget`` its factor).
 
     Returns
     -------
@@ -93,6 +104,8 @@ def run_design(
         Wall times of the batches [s] (kept out of ``doc``, whose content is deterministic).
     """
     settings = settings or Settings()
+    if settings.optimize_band and not optimize:  # it would change the numerics, silently
+        raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = resolve_scenario(scenario)
     engines = tuple(engine_registry.select(engines))
@@ -101,7 +114,9 @@ def run_design(
     try:
         basis = modal_basis(sc, sc.motion.s_end)
         num = numerics(sc.machine, float(basis.frequencies.min()), settings)
-        given = bar.run(given_tasks(sc, engines, num), workers)
+        first = given_tasks(sc, engines, num)
+        design_cost(first, engines, settings, optimize, budget, announce=progress)
+        given = bar.run(first, workers)
         doc = _given_section(sc, engines, decider, given, basis)
         modes = tuple(Mode(**m) for m in doc["dominant_modes"])
         cands = plan_candidates(sc, modes, settings)
@@ -164,6 +179,13 @@ def _given_section(
     not_ranked = fx.set_by_effects(parts[decider])
     given = {e: runs[("given", e, FULL)].residual for e in engines}
     ranked = [n for n in RANKED if n not in not_ranked and all(given[e][n] > 0 for e in engines)]
+    if not ranked:  # nothing left for a program to change: no ranking, no dominant mode
+        causes = "; ".join(f"{n}: {why}" for n, why in not_ranked.items()) or "none moves"
+        raise DesignError(
+            f"design: no signal of {', '.join(RANKED)} is left to rank programs by: the effects "
+            f"a program does not change set each one ({causes}); lower them (machine.mu, "
+            "cutting) or design on another scenario"
+        )
     own = runs[("given", decider, names[-1] if names else FULL)]
     c = coefficients(basis, own.deviation, own.t_state, T)
     share = mode_shares(contributions(basis, c, ranked))
