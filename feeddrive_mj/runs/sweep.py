@@ -10,8 +10,9 @@ fails is an ``error`` row; the sweep goes on. The task function runs in the work
 plain data only: the process driving the sweep writes every file, so the workers need no
 shared disk.
 
-Each point goes the way of ``feeddrive run``: its scenario resolved
-(:func:`feeddrive_mj.engines.resolve`), checked against a run's budget before anything runs
+Each point goes the way of ``feeddrive run``: its scenario complete (a shaper's mode resolved
+when the sweep loaded, :func:`feeddrive_mj.inputs.sweep.load_sweep`), checked against a run's
+budget before anything runs
 (:func:`plan_sweep`, which also sums the points' estimates and refuses a sweep beyond
 :data:`feeddrive_mj.runs.budget.STUDY_BUDGET`), and its result checked after the run
 (:func:`feeddrive_mj.runs.checks.check_result`): a point that ``run`` would fail is an error row
@@ -76,17 +77,12 @@ def one_line(exc: BaseException) -> str:
 
 def run_point(task: PointTask) -> PointOutcome:
     """Run one point on each engine in this process as ``feeddrive run`` would: the scenario
-    resolved, each engine's run, then the checks of a finished run; a failing engine, or a
+    complete, each engine's run, then the checks of a finished run; a failing engine, or a
     check the point breaks, gives error rows with the one-line error."""
     responses: dict[str, Response] = {}
     status: dict[str, dict[str, Any]] = {}
     timings: dict[str, float] = {e: 0.0 for e in task.engines}
-    try:
-        sc = engine_registry.resolve(task.scenario)
-    except Exception as exc:  # the point cannot be run at all: every engine's row says why
-        failed = {"status": STATUS_ERROR, "message": one_line(exc)}
-        rows_ = [{"engine": e, **failed, "wall_time_s": 0.0} for e in task.engines]
-        return PointOutcome(task.run_id, rows_, None, timings)
+    sc = task.scenario  # complete: a shaper's mode resolved when the sweep loaded
     for engine in task.engines:
         t0 = time.perf_counter()
         try:
@@ -121,7 +117,7 @@ def plan_sweep(
     sweep: Sweep, indices: Sequence[int], engines: Sequence[str], factor: float = 1.0
 ) -> budget_mod.Total:
     """The summed estimate of running the points ``indices`` on ``engines``, each point
-    resolved and checked against a run's budget, the sum against the study's budget.
+    checked against a run's budget, the sum against the study's budget.
 
     Raises
     ------
@@ -133,8 +129,7 @@ def plan_sweep(
     total = budget_mod.Total()
     for i in indices:
         try:
-            sc = engine_registry.resolve(sweep.points[i].scenario)
-            est = budget_mod.check(sc, engines, factor)
+            est = budget_mod.check(sweep.points[i].scenario, engines, factor)
         except ScenarioError as exc:
             msg = str(exc)
             if not msg.startswith("point "):
