@@ -41,6 +41,7 @@ from feeddrive_mj.design.robustness import (
     textbook_summary,
 )
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike
@@ -108,6 +109,7 @@ def run_design(
         raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = resolve_scenario(scenario)
+    refuse_servo(sc, "feeddrive design")
     engines = tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
     bar = _Progress(progress)

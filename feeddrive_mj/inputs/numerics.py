@@ -178,17 +178,19 @@ def resolve(
     simulation: Simulation,
     program: MotionProgram | None = None,
     scales: ProgramScales | None = None,
+    drive: tuple[float, str] | None = None,
 ) -> RunNumerics:
     """The numerics of a run of the validated sections (``program`` and ``scales``: the
-    motion's program and its scales, when already built)."""
+    motion's program and its scales, when already built; ``drive``: a servo drive's shortest
+    time scale and its key, ``feeddrive_mj.inputs.scenario.drive_time_scale``)."""
     program = motion.program() if program is None else program
     scales = program_scales(motion, program) if scales is None else scales
     sim = simulation
     fastest = 2.0 * math.pi / machine.natural_frequency_bound()
-    if scales.tau < fastest:
-        tau, key = scales.tau, scales.key
-    else:
-        tau, key = fastest, machine.frequency_key()
+    best = (fastest, machine.frequency_key())
+    if drive is not None:
+        best = min(best, drive, key=lambda pair: pair[0])
+    tau, key = (scales.tau, scales.key) if scales.tau < best[0] else best
     dt_out = sim.output_step if sim.output_step is not None else nice_floor(
         tau / OUTPUT_POINTS_PER_PERIOD
     )  # fmt: skip

@@ -37,6 +37,7 @@ from __future__ import annotations
 import codecs
 import dataclasses
 import functools
+import math
 import stat
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
@@ -48,6 +49,7 @@ import numpy as np
 
 from feeddrive_mj.checks import ScenarioError, os_error_words
 from feeddrive_mj.inputs import toml_text, validate
+from feeddrive_mj.inputs.drive import DRIVE_FIELDS, Drive, parse_drive
 from feeddrive_mj.inputs.machine import MACHINE_FIELDS, Machine
 from feeddrive_mj.inputs.numerics import RunNumerics, grid_size, nice_floor
 from feeddrive_mj.inputs.numerics import resolve as resolve_numerics
@@ -95,6 +97,8 @@ class Scenario:
     cutting: Cutting = field(default_factory=Cutting)
     units: Units = field(default_factory=Units)
     name: str = "scenario"
+    #: ``[drive]``: a servo drive (docs/drive.md); None: the paper's ideal drive.
+    drive: Drive | None = None
 
     def __post_init__(self) -> None:
         if not self.motion.resolved:  # no half-valid scenario: its program would not exist
@@ -113,7 +117,9 @@ class Scenario:
         """The run's numerics, resolved once (:func:`.numerics.resolve`): time scale, output
         grid, RK4 step, breakpoints on the step grid, cost. What the budget, the engines and
         the outputs read."""
-        return resolve_numerics(self.machine, self.motion, self.simulation, self.program())
+        return resolve_numerics(
+            self.machine, self.motion, self.simulation, self.program(), None, _drive_scale(self)
+        )
 
     @property
     def fastest_period(self) -> float:
@@ -171,7 +177,7 @@ class Scenario:
         def clean(obj) -> dict[str, Any]:
             return {k: v for k, v in dataclasses.asdict(obj).items() if v is not None}
 
-        return {
+        out = {
             "name": self.name,
             "machine": clean(self.machine),
             "motion": self.motion.to_dict(),
@@ -179,6 +185,9 @@ class Scenario:
             "simulation": clean(self.simulation),
             "units": clean(self.units),
         }
+        if self.drive is not None:
+            out["drive"] = self.drive.to_dict()
+        return out
 
     def to_toml(self) -> str:
         """The scenario as a TOML scenario file (round-trips through :func:`load_scenario`)."""
@@ -191,8 +200,36 @@ class Scenario:
                 {"frequency": f"linear mode {s.mode} at s_end (resolved)"} if s.mode else {}
                 for s in self.motion.shapers
             ]
-        tables = {s: d[s] for s in ("machine", "motion", "cutting", "simulation", "units")}
+        names = ("machine", "motion", "cutting", "simulation", "units", "drive")
+        tables = {s: d[s] for s in names if s in d}
+        if self.drive is not None:
+            comments["drive"] = {k: f"{v[0]} [{v[1]}]" for k, v in DRIVE_FIELDS.items()}
         return toml_text.document({"name": d["name"]}, tables, comments)
+
+
+def drive_time_scale(scenario: Scenario) -> tuple[float, str]:
+    """The servo drive's shortest time scale [time] and the key that sets it (docs/drive.md).
+
+    The axial mode's period ``2 pi / sqrt(k_a (1/m_d + 1/M))``; and, as ``2 pi tau`` (so that
+    a real pole of time constant tau gets the steps a period gets), the velocity loop's
+    ``m_d / K_v``, the position loop's ``1 / K_p``, the force lag ``tau_c`` and the friction's
+    ``M v_s / (mu N)`` (its slope at rest acts as a damper mu N / v_s on the table).
+    """
+    dr, mc = scenario.drive, scenario.machine
+    assert dr is not None
+    scales = [
+        (2.0 * math.pi / dr.axial_frequency(mc.M), "drive.k_a"),
+        (2.0 * math.pi * dr.m_d / dr.K_v, "drive.K_v"),
+        (2.0 * math.pi / dr.K_p, "drive.K_p"),
+    ]
+    if dr.lag:
+        scales.append((2.0 * math.pi * dr.tau_c, "drive.tau_c"))
+    load = mc.mu * (mc.M * mc.g + abs(scenario.cutting.f_cy))
+    if load > 0.0:
+        scales.append(
+            (2.0 * math.pi * mc.M * dr.friction_velocity / load, "drive.friction_velocity")
+        )
+    return min(scales, key=lambda pair: pair[0])
 
 
 def uniform_grid(t_end: float, step: float) -> np.ndarray:
@@ -238,19 +275,24 @@ def scenario_from_dict(
     simulation = validate.simulation(data["simulation"])
     units = validate.units(data.get("units", {}))
     label = validate.name(data.get("name", name))
+    drive = parse_drive(data["drive"]) if "drive" in data else None
     if not motion.resolved:
-        unshaped = Scenario(
-            machine, dataclasses.replace(motion, shapers=()), simulation, cutting, units, label
+        unshaped = dataclasses.replace(motion, shapers=())
+        motion = _with_modes(
+            Scenario(machine, unshaped, simulation, cutting, units, label, drive), motion, modes
         )
-        motion = _with_modes(unshaped, motion, modes)
     scales = validate.loads(machine, motion, cutting)
     validate.window(simulation, motion, scales)
-    sc = Scenario(machine, motion, simulation, cutting, units, label)
+    sc = Scenario(machine, motion, simulation, cutting, units, label, drive)
     # the numerics from the scales validation found (computed once)
     sc.__dict__["numerics"] = resolve_numerics(
-        machine, motion, simulation, motion.program(), scales
+        machine, motion, simulation, motion.program(), scales, _drive_scale(sc)
     )
     return sc
+
+
+def _drive_scale(scenario: Scenario) -> tuple[float, str] | None:
+    return drive_time_scale(scenario) if scenario.drive is not None else None
 
 
 def _with_modes(unshaped: Scenario, motion: Motion, modes: ModalProvider | None) -> Motion:
