@@ -403,3 +403,26 @@ def test_compiled_and_python_servo_rhs_are_bit_identical() -> None:
     fa, args_a = a.segment_rhs(seg)
     fb, args_b = b.segment_rhs(seg)
     assert np.array_equal(fa(0.7, y, *args_a), fb(0.7, y, *args_b))
+
+
+def test_a_servo_run_writes_its_folder(tmp_path) -> None:
+    """feeddrive_mj.run on a servo scenario: stability checked, both engines, the after-run
+    checks pass, the CSVs carry the servo columns, summary.json the servo block (the settling
+    tolerance given), response.png the e and F_m panels."""
+    import json
+
+    from feeddrive_mj.runs.runner import run
+
+    result = run(servo_scenario())
+    result.settle_tolerance = 2e-3
+    written = result.write(tmp_path / "out")
+    header = written["mujoco.csv"].read_text(encoding="ascii").splitlines()[0].split(",")
+    assert header[-4:] == list(SERVO_SIGNALS)
+    summary = json.loads(written["summary.json"].read_text(encoding="utf-8"))
+    for name in ("mujoco", "reference:corrected"):
+        block = summary["engines"][name]["servo"]
+        assert block["settling"]["tolerance"] == 2e-3
+        assert block["following_error"]["motion_peak"] > 0
+    assert "tracking_error" not in summary  # the following error is the servo block's
+    assert summary["parameters"]["drive"]["k_a"] == 50.0
+    assert written["response.png"].stat().st_size > 0

@@ -22,6 +22,7 @@ from feeddrive_mj.results import Response
 from feeddrive_mj.viz.style import (
     ENGINE_STYLE,
     PLOT_SIGNALS,
+    SERVO_PLOT_SIGNALS,
     axis_label,
     drawing_order,
     engine_look,
@@ -96,6 +97,9 @@ def provenance_metadata(scenario: Scenario | None = None) -> dict[str, str]:
 def save_response_figure(
     responses: Mapping[str, Response], scenario: Scenario, path: str | Path
 ) -> Path:
-    """``response.png``: the engines overlaid, labelled with symbols and units."""
-    fig = plot_responses(responses, names=PLOT_SIGNALS, scenario=scenario)
+    """``response.png``: the engines overlaid, labelled with symbols and units (a servo
+    drive's run also its following error e and motor force F_m)."""
+    servo = any(r.servo for r in responses.values())
+    names = SERVO_PLOT_SIGNALS if servo else PLOT_SIGNALS
+    fig = plot_responses(responses, names=names, scenario=scenario)
     return save_figure(fig, path, provenance_metadata(scenario))

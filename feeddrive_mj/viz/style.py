@@ -18,6 +18,8 @@ RGB = tuple[float, float, float]
 
 #: Signals of ``response.png`` and :meth:`feeddrive_mj.runs.RunResult.plot`, in axis order.
 PLOT_SIGNALS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
+#: response.png of a servo drive's run: also its following error and motor force.
+SERVO_PLOT_SIGNALS = (*PLOT_SIGNALS, "e", "F_m")
 
 #: Symbols for axis labels (matplotlib mathtext).
 SYMBOLS: dict[str, str] = {
@@ -36,6 +38,11 @@ SYMBOLS: dict[str, str] = {
     "h5_dot": r"$\dot h_5$",
     "theta_M_dot": r"$\dot\theta_M$",
     "theta_B_dot": r"$\dot\theta_B$",
+    # a servo drive's (docs/drive.md)
+    "s_ref": r"$s_{ref}$",
+    "u": r"$u$",
+    "F_m": r"$F_m$",
+    "e": r"$e = s_{ref} - s$",
 }
 
 # --------------------------------------------------------------------------------------------
