@@ -4,7 +4,9 @@ the textbook check, the optimizer's contract, best.toml, and the command line's 
 
 The full design of cycloidal-v0.01 (45 candidates) is benchmarks/bench_design.py's; here the
 reduced set keeps the paper's four programs and the polynomial of order 7, each unshaped and
-with the two-mode shaper, which holds the best candidate of the full set.
+with the two-mode shaper, which holds the best candidate of the full set (the slow tier). The
+design's mechanics (scores from residuals, best.toml, the optimizer's contract) are checked on a
+short move with the reference alone (``small``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from feeddrive_mj.inputs.scenario import load_scenario
 from tests.cli_helpers import feeddrive
 
 PAPER = ("cycloidal", "constant-acceleration", "asymmetric-r0.25", "asymmetric-r0.75")
+#: The optimizer's evaluations in the short design (the mechanics, not the optimum, are checked).
+SMALL_EVALUATIONS = 3
 #: A relative tolerance on times built from sums of segment times and shaper delays: rounding
 #: of a few additions of numbers ~80 (1e-13 relative would do; 1e-9 leaves room, and any wrong
 #: time is off by far more, a fraction of a shaper's period ~0.1).
@@ -233,6 +237,23 @@ def reduced(tmp_path_factory):
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
 
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The design's mechanics on a short move (cycloidal-v0.04, T = 20): the reference only,
+    cycloidal and polynomial-7, unshaped and with the two-mode shaper, the optimizer with 3
+    evaluations (the must-show claims need the paper's programs on both engines: ``reduced``)."""
+    out = tmp_path_factory.mktemp("design-small")
+    settings = Settings(
+        bases=("cycloidal", "polynomial-7"),
+        shapers=("2-mode",),
+        robustness=False,
+        optimize_evaluations=SMALL_EVALUATIONS,
+    )
+    written = design("cycloidal-v0.04", out, "reference", settings, optimize=True, jobs=1,
+                     progress=False)  # fmt: skip
+    return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
+
+
 @pytest.mark.slow
 def test_must_show_best_against_the_papers_best(reduced):
     _, _, doc = reduced
@@ -248,8 +269,8 @@ def test_must_show_best_against_the_papers_best(reduced):
         assert h1["program"] < 0.1 * h1["total"] and h1["friction"] > 0.9 * h1["total"]
 
 
-def test_design_json_scores_follow_from_its_residuals(reduced):
-    _, _, doc = reduced
+def test_design_json_scores_follow_from_its_residuals(small):
+    _, _, doc = small
     for engine in doc["engines"]:
         scores = {}
         for row in doc["candidates"]:
@@ -265,13 +286,13 @@ def test_design_json_scores_follow_from_its_residuals(reduced):
         assert given["engines"][engine]["score"] == pytest.approx(1.0, rel=1e-14)
 
 
-def test_best_toml_loads_and_runs(reduced, scenario):
+def test_best_toml_loads_and_runs(small):
     from feeddrive_mj.runs.runner import run
 
-    out, written, doc = reduced
+    out, written, doc = small
     assert {"best.toml", "best-paper.toml", "design.md", "design.json"} <= set(written)
     best = load_scenario(out / "best.toml")
-    assert best.machine == scenario.machine
+    assert best.machine == preset("cycloidal-v0.04").machine
     assert math.isclose(best.motion.T, doc["T_move"], rel_tol=TIME_RTOL)
     # rerun on the design's own output grid and reference tolerance (best.toml leaves both to
     # the defaults, whose grid samples the peaks elsewhere: up to (w dt)^2 / 8 ~ 1e-3 apart)
@@ -297,10 +318,10 @@ def test_best_toml_loads_and_runs(reduced, scenario):
         assert got == pytest.approx(expected[n], rel=1e-3), n
 
 
-def test_the_optimizer_never_returns_worse_than_its_start(reduced):
-    _, _, doc = reduced
+def test_the_optimizer_never_returns_worse_than_its_start(small):
+    _, _, doc = small
     opt = doc["optimization"]
-    assert opt["evaluations"] <= 6 + 1
+    assert opt["evaluations"] <= SMALL_EVALUATIONS + 1
     # Nelder-Mead keeps its best vertex; the start is one of them
     assert opt["objective"] <= opt["objective_start"] == opt["history"][0]
     assert opt["objective_fixed"] == opt["objective_start"]  # the best fixed is the start
@@ -331,6 +352,7 @@ def test_the_parametric_program_starts_at_the_candidate(scenario, modes):
 # ------------------------------------------------------------------------------ robustness
 
 
+@pytest.mark.slow
 def test_robustness_and_the_textbook_check_on_one_shaper():
     settings = Settings(
         bases=("cycloidal",), shapers=("ZV",), frequency_errors=(0.1,), end_fractions=(0.5,),
