@@ -80,7 +80,12 @@ def test_modes_command_writes_the_map(tmp_path: Path) -> None:
         assert (out / f"{stem}.svg").read_text().lstrip().startswith("<?xml"), stem
 
 
-def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys) -> None:
+def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys, monkeypatch) -> None:
+    from feeddrive_mj.viz import modes as viz_modes
+
+    # the units of the files are checked here; the figures (most of the command's time) are
+    # test_modes_command_writes_the_map's
+    monkeypatch.setattr(viz_modes, "write_figures", lambda result, out: [])
     out = tmp_path / "si"
     code = cli.main(["modes", "--preset", "si-high-speed-axis", "--at", "0.2,0.45",
                      "--engine", "mujoco", "--out", str(out)])  # fmt: skip
