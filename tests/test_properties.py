@@ -9,6 +9,8 @@ examples.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import tomllib
 from typing import Any
@@ -35,10 +37,20 @@ ENGINES = ["mujoco", "reference:corrected", "reference:as-printed"]
 labels = st.text(min_size=1, max_size=30).filter(lambda s: s.strip())
 
 
+@functools.cache
+def _preset_dict(name: str) -> dict[str, Any]:
+    """A preset as a dict, built once (examples edit a deep copy)."""
+    return preset(name).to_dict()
+
+
+def preset_dict(name: str) -> dict[str, Any]:
+    return copy.deepcopy(_preset_dict(name))
+
+
 @st.composite
 def scenarios(draw: st.DrawFn) -> Scenario:
     """Valid scenarios around the paper's machine, with any labels and odd floats."""
-    d = preset(draw(st.sampled_from(list(PRESETS)))).to_dict()
+    d = preset_dict(draw(st.sampled_from(list(PRESETS))))
     m = d["machine"]
     for key in ("m", "M", "I_B", "I_M", "k1", "k2", "k3"):
         m[key] *= draw(st.floats(0.5, 2.0))
@@ -109,7 +121,7 @@ values = st.recursive(
     max_leaves=6,
 )
 KEYS = {
-    "machine": list(preset("cycloidal-v0.01").to_dict()["machine"]),
+    "machine": list(preset_dict("cycloidal-v0.01")["machine"]),
     "motion": ["profile", "s_start", "s_end", "duration", "v_max", "peak_fraction"],
     "cutting": ["f_cx", "f_cy"],
     "simulation": ["t_end", "output_step", "timestep", "rtol"],
@@ -120,7 +132,7 @@ KEYS = {
 @st.composite
 def mutated(draw: st.DrawFn) -> dict[str, Any]:
     """A preset's dict with a few keys set to anything, removed, or added, or sections replaced."""
-    d = preset(draw(st.sampled_from(list(PRESETS)))).to_dict()
+    d = preset_dict(draw(st.sampled_from(list(PRESETS))))
     for _ in range(draw(st.integers(1, 3))):
         section = draw(st.sampled_from([*KEYS, "name", "extra"]))
         kind = draw(st.sampled_from(["set", "drop", "add", "replace"]))
