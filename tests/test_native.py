@@ -363,14 +363,16 @@ def test_cli_mujoco_path_is_recorded(tmp_path) -> None:
 
     from feeddrive_mj.cli import main
 
+    # the move and 5 time units after it: the path taken is the point, not the run's length
+    path = tmp_path / "short.toml"
+    path.write_text(preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0}).to_toml())
     for p in ("python", "native"):
         old = os.environ.get(native.ENV)
         try:
             rc = main(
                 [
                     "run",
-                    "--preset",
-                    "cycloidal-v0.04",
+                    str(path),
                     "--engine",
                     "mujoco",
                     "--mujoco-path",
