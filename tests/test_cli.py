@@ -230,7 +230,9 @@ def test_program_bad_output_and_scenario_are_one_line_errors(tmp_path: Path) -> 
 
 def test_second_run_into_a_folder_is_refused_or_replaces_it_whole(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    args = ("run", "--preset", "cycloidal-v0.04", "--no-plot", "--out", str(out))
+    # the move and 5 time units after it: the folder's handling is the point
+    short = write_scenario(tmp_path, "t_end = 60.0\n", "t_end = 25.0\n")
+    args = ("run", str(short), "--no-plot", "--out", str(out))
     assert feeddrive(*args).returncode == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     proc = feeddrive(*args, "--engine", "reference")
