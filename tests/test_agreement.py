@@ -21,7 +21,7 @@ import pytest
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, preset
-from feeddrive_mj.inputs.scenario import loads_scenario
+from feeddrive_mj.inputs.scenario import Scenario, loads_scenario, scenario_from_dict
 from feeddrive_mj.runs.runner import run_many
 
 #: docs/metrics.md: NRMSE of every contract signal. The measured worst is 3.9e-7 (N,
@@ -70,40 +70,46 @@ mass = "kg"
 """
 
 
-def _paper(motion: str, extra: str = "", machine_edits: dict[str, str] | None = None) -> str:
-    text = PRESETS["cycloidal-v0.01"].toml()
-    head, rest = text.split("[motion]", 1)
-    for key, value in (machine_edits or {}).items():
-        lines = [ln for ln in head.splitlines() if not ln.startswith(f"{key} = ")]
-        i = next(i for i, ln in enumerate(lines) if ln.startswith("[machine]"))
-        lines.insert(i + 1, f"{key} = {value}")
-        head = "\n".join(lines) + "\n"
-    tail = rest.split("[cutting]", 1)[1].split("[simulation]", 1)[1]
-    sim = tail.split("[units]", 1)
-    return f"{head}[motion]\n{motion}\n{extra}\n[simulation]\n{sim[0].split(chr(10), 1)[1]}"
+def _unlike(
+    name: str,
+    motion: dict[str, object],
+    t_end: float,
+    cutting: dict[str, float] | None = None,
+    machine: dict[str, float] | None = None,
+) -> Scenario:
+    """The paper's machine (cycloidal-v0.01) with its own move, observation window, cutting
+    force and machine edits: every section built from data, so a key that the preset stops
+    having fails here instead of leaving the scenario as it was."""
+    d = preset("cycloidal-v0.01").to_dict()
+    unknown = set(machine or {}) - set(d["machine"])
+    assert not unknown, f"not machine keys: {unknown}"
+    d.update(name=name, motion=motion, cutting=cutting or {})
+    d["machine"] = {**d["machine"], **(machine or {})}
+    d["simulation"] = {**d["simulation"], "t_end": t_end}
+    return scenario_from_dict(d)
 
 
 UNLIKE = {
-    "reverse": loads_scenario(
-        _paper('profile = "cycloidal"\ns_start = 0.7\ns_end = 0.2\nduration = 30.0\n').replace(
-            "t_end = 120.0", "t_end = 70.0"
-        ),
-        name="reverse",
+    "reverse": _unlike(
+        "reverse", {"profile": "cycloidal", "s_start": 0.7, "s_end": 0.2, "duration": 30.0}, 70.0
     ),
-    "cutting": loads_scenario(
-        _paper(
-            'profile = "cycloidal"\ns_start = 0.4\ns_end = 0.8\nduration = 40.0\n',
-            "[cutting]\nf_cx = 3e-6\nf_cy = 2e-6\n",
-        ).replace("t_end = 120.0", "t_end = 70.0"),
-        name="cutting",
+    "cutting": _unlike(
+        "cutting",
+        {"profile": "cycloidal", "s_start": 0.4, "s_end": 0.8, "duration": 40.0},
+        70.0,
+        cutting={"f_cx": 3e-6, "f_cy": 2e-6},
     ),
-    "off-centre-a-ne-b": loads_scenario(
-        _paper(
-            'profile = "asymmetric-cycloidal"\ns_start = 0.1\ns_end = 0.55\nduration = 30.0\n'
-            "peak_fraction = 0.4\n",
-            machine_edits={"a": "0.06", "b": "0.14", "I_M": "0.00025"},
-        ).replace("t_end = 120.0", "t_end = 60.0"),
-        name="off-centre-a-ne-b",
+    "off-centre-a-ne-b": _unlike(
+        "off-centre-a-ne-b",
+        {
+            "profile": "asymmetric-cycloidal",
+            "s_start": 0.1,
+            "s_end": 0.55,
+            "duration": 30.0,
+            "peak_fraction": 0.4,
+        },
+        60.0,
+        machine={"a": 0.06, "b": 0.14, "I_M": 0.00025},
     ),
     "si-machine": loads_scenario(SI_MACHINE, name="si-machine"),
 }

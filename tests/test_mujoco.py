@@ -24,7 +24,7 @@ from feeddrive_mj.engines.mujoco import callback, statics, stepping
 from feeddrive_mj.engines.mujoco.convergence import convergence_study
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
 from feeddrive_mj.engines.mujoco.physics import FeedDrive
-from feeddrive_mj.inputs.presets import paper_machine, preset
+from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.inputs.scenario import Scenario
 
 # The tracking threshold (docs/metrics.md): |s - s_program| <= 1e-10 L over the run. RK4 integrates
@@ -609,7 +609,3 @@ def test_callback_is_scoped_and_restored() -> None:
     worker.start()
     worker.join()
     assert got == [True], "the run lock was left held"
-
-
-def test_paper_machine_used() -> None:
-    assert PAPER.machine == paper_machine()

@@ -18,7 +18,7 @@ import pytest
 
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, PROGRAM_PRESETS, preset
-from feeddrive_mj.inputs.scenario import loads_scenario
+from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.runs.runner import run_many
 
 CONTRACT = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
@@ -39,11 +39,15 @@ def results(tmp_path_factory):
     """The new presets and the shaped backwards move, on MuJoCo and the corrected reference."""
     folder = tmp_path_factory.mktemp("move")
     (folder / "back.csv").write_text(REVERSE_MOVE)
-    text = PRESETS["tabulated-reversal"].toml()
-    head, rest = text.split("\nfile = ", 1)
-    body = '\nfile = "back.csv"\n\n[motion.shaper]\ntype = "ZVD"\nmode = 1\n'
-    tail = rest.split("\n", 1)[1].replace("t_end = 120.0", "t_end = 80.0")
-    sc = loads_scenario(head + body + tail, name="shaped-backwards", base_dir=folder)
+    # the tabulated preset with its move file, shaper and window replaced, as data: a key the
+    # preset stops having fails instead of leaving the scenario as it was
+    d = preset("tabulated-reversal").to_dict()
+    assert d["motion"]["profile"] == "tabulated" and "t_end" in d["simulation"]
+    d["name"] = "shaped-backwards"
+    d["motion"] = {**d["motion"], "file": str(folder / "back.csv"),
+                   "shaper": [{"type": "ZVD", "mode": 1}]}  # fmt: skip
+    d["simulation"] = {**d["simulation"], "t_end": 80.0}
+    sc = scenario_from_dict(d)
     scenarios = {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": sc}
     runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], processes=2)
     return dict(zip(scenarios, runs, strict=True))
