@@ -116,13 +116,33 @@ UNLIKE = {
 
 # Every preset but the programs beyond the paper (tests/test_program_agreement.py, at 1e-6).
 SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UNLIKE}
+#: The default tier's scenarios: a paper preset and the scenario of the worst measured NRMSE
+#: (N on off-centre-a-ne-b), the two shortest runs of their kind; the slow tier runs the rest.
+FAST = ("cycloidal-v0.04", "off-centre-a-ne-b")
+NAMES = [n if n in FAST else pytest.param(n, marks=pytest.mark.slow) for n in SCENARIOS]
+
+
+def _run(names) -> dict:
+    runs = run_many([SCENARIOS[n] for n in names], ["mujoco", "reference:corrected"], processes=2)
+    return dict(zip(names, runs, strict=True))
 
 
 @pytest.fixture(scope="module")
-def results():
-    """Every scenario on MuJoCo and the corrected reference, over two processes."""
-    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], processes=2)
-    return dict(zip(SCENARIOS, runs, strict=True))
+def fast_results():
+    """The default tier's scenarios on MuJoCo and the corrected reference."""
+    return _run(FAST)
+
+
+@pytest.fixture(scope="module")
+def slow_results():
+    """Every other scenario on MuJoCo and the corrected reference, over two processes."""
+    return _run([n for n in SCENARIOS if n not in FAST])
+
+
+@pytest.fixture
+def res(request, name: str):
+    """The run of the test's scenario, from the fixture of its tier."""
+    return request.getfixturevalue("fast_results" if name in FAST else "slow_results")[name]
 
 
 def test_unlike_scenarios_are_unlike_the_paper() -> None:
@@ -133,10 +153,8 @@ def test_unlike_scenarios_are_unlike_the_paper() -> None:
     assert UNLIKE["si-machine"].machine.k1 > 1e6
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_history_agreement(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_history_agreement(res, name: str) -> None:
     agree = agreement(res.mujoco, res.reference, res.scenario)
     for sig in COMPARED:
         err = agree[sig]["nrmse"]
@@ -144,28 +162,22 @@ def test_history_agreement(results, name: str) -> None:
         assert err <= NRMSE_TOL, f"{name}: NRMSE of {sig} is {err:.2e} > {NRMSE_TOL:g}"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_peak_h1_agreement(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_peak_h1_agreement(res, name: str) -> None:
     agree = agreement(res.mujoco, res.reference, res.scenario)
     for window, err in agree["h1"]["peak_error"].items():
         assert err <= PEAK_H1_TOL, f"{name}: peak h1 ({window}) differs by {err:.2e}"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_tracking(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_tracking(res, name: str) -> None:
     err = tracking_error(res.mujoco, res.scenario)["max_over_L"]
     assert err <= TRACK_TOL, f"{name}: |s - s_program| = {err:.2e} L > {TRACK_TOL:g} L"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_equilibria_agree(results, name: str) -> None:
+@pytest.mark.parametrize("name", NAMES)
+def test_equilibria_agree(res, name: str) -> None:
     """Both engines start from (and end at) the same static equilibrium."""
-    res = results[name]
     scale = max(abs(v) for k, v in res.reference.equilibrium_start.items() if k in ("h1", "h3"))
     for key in ("h1", "h3", "h5"):
         for which in ("equilibrium_start", "equilibrium_end"):
@@ -177,11 +189,10 @@ def test_equilibria_agree(results, name: str) -> None:
             assert abs(mj - ref) <= EQ_TOL * scale, f"{name} {which} {key}: {mj} vs {ref}"
 
 
-@pytest.mark.slow
-def test_signals_are_finite_and_on_one_grid(results) -> None:
-    for name, res in results.items():
-        assert np.array_equal(res.mujoco.time, res.reference.time), name
-        assert np.array_equal(res.mujoco.time, res.scenario.times()), name
-        for sig, x in res.mujoco.signals.items():
-            assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
-        assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)
+@pytest.mark.parametrize("name", NAMES)
+def test_signals_are_finite_and_on_one_grid(res, name: str) -> None:
+    assert np.array_equal(res.mujoco.time, res.reference.time), name
+    assert np.array_equal(res.mujoco.time, res.scenario.times()), name
+    for sig, x in res.mujoco.signals.items():
+        assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
+    assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)

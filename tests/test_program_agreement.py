@@ -34,10 +34,8 @@ NEW_PRESETS = list(PROGRAM_PRESETS)
 REVERSE_MOVE = "t,s\n0,0.7\n6,0.62\n12,0.5\n16,0.53\n20,0.56\n25,0.3\n30,0.2\n"
 
 
-@pytest.fixture(scope="module")
-def results(tmp_path_factory):
-    """The new presets and the shaped backwards move, on MuJoCo and the corrected reference."""
-    folder = tmp_path_factory.mktemp("move")
+def _scenarios(folder) -> dict:
+    """The new presets and the shaped backwards move (its move file written to ``folder``)."""
     (folder / "back.csv").write_text(REVERSE_MOVE)
     # the tabulated preset with its move file, shaper and window replaced, as data: a key the
     # preset stops having fails instead of leaving the scenario as it was
@@ -47,27 +45,54 @@ def results(tmp_path_factory):
     d["motion"] = {**d["motion"], "file": str(folder / "back.csv"),
                    "shaper": [{"type": "ZVD", "mode": 1}]}  # fmt: skip
     d["simulation"] = {**d["simulation"], "t_end": 80.0}
-    sc = scenario_from_dict(d)
-    scenarios = {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": sc}
+    return {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": scenario_from_dict(d)}
+
+
+#: The default tier's case: the shaper given by its mode on a program whose acceleration jumps
+#: (the cheapest new preset to run); the slow tier runs the others.
+FAST = ("constant-acceleration-v0.01-zv",)
+ALL = [*NEW_PRESETS, "shaped-backwards"]
+
+
+def _param(name: str):
+    return name if name in FAST else pytest.param(name, marks=pytest.mark.slow)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """The slow tier's cases on MuJoCo and the corrected reference, over two processes."""
+    scenarios = _scenarios(tmp_path_factory.mktemp("move"))
+    scenarios = {n: sc for n, sc in scenarios.items() if n not in FAST}
     runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], processes=2)
     return dict(zip(scenarios, runs, strict=True))
 
 
+@pytest.fixture(scope="module")
+def fast_results():
+    """The default tier's cases on MuJoCo and the corrected reference."""
+    runs = run_many([preset(n) for n in FAST], ["mujoco", "reference:corrected"], processes=1)
+    return dict(zip(FAST, runs, strict=True))
+
+
+@pytest.fixture
+def res(request, name: str):
+    """The run of the test's case, from the fixture of its tier."""
+    return request.getfixturevalue("fast_results" if name in FAST else "results")[name]
+
+
 @pytest.mark.slow
-def test_every_new_preset_is_here_and_the_cases_are_what_they_claim(results) -> None:
+def test_every_new_preset_is_here_and_the_cases_are_what_they_claim(results, fast_results):
     assert len(NEW_PRESETS) == 7 and not set(NEW_PRESETS) & set(PAPER_PRESETS)
     assert set(NEW_PRESETS) <= set(PRESETS)
     back = results["shaped-backwards"].scenario.program()
     assert back.direction == -1 and set(back.signs) == {-1.0, 0.0, 1.0}
     assert set(results["tabulated-reversal"].scenario.program().signs) == {-1.0, 0.0, 1.0}
     assert len(results["cycloidal-v0.04-zvd-ei"].scenario.motion.shapers) == 2
-    assert results["constant-acceleration-v0.01-zv"].scenario.program().acceleration_jumps
+    assert fast_results["constant-acceleration-v0.01-zv"].scenario.program().acceleration_jumps
 
 
-@pytest.mark.parametrize("name", [*NEW_PRESETS, "shaped-backwards"])
-@pytest.mark.slow
-def test_mujoco_agrees_with_the_reference(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", [_param(n) for n in ALL])
+def test_mujoco_agrees_with_the_reference(res, name: str) -> None:
     agree = agreement(res.mujoco, res.reference, res.scenario)
     for sig, tol in [*((s, CONTRACT_TOL) for s in CONTRACT), ("N", N_TOL),
                      *((s, RATE_TOL) for s in RATES)]:  # fmt: skip
@@ -92,9 +117,8 @@ def _jump(t: np.ndarray, x: np.ndarray, tb: float, n: int = 8) -> tuple[float, f
     return float(c[4]), float(c[0] + 0.5 * c[4])
 
 
-@pytest.mark.parametrize("name", ["tabulated-reversal", "shaped-backwards"])
-@pytest.mark.slow
-def test_friction_changes_sign_where_the_table_reverses(results, name: str) -> None:
+@pytest.mark.parametrize("name", [_param(n) for n in ("tabulated-reversal", "shaped-backwards")])
+def test_friction_changes_sign_where_the_table_reverses(res, name: str) -> None:
     """At each zero of V inside the move the guideway friction mu N sgn(V) flips, and the thrust
     jumps there, by the same amount in both engines.
 
@@ -104,7 +128,6 @@ def test_friction_changes_sign_where_the_table_reverses(results, name: str) -> N
     paper's H, H_P and I_M the factor is 1 + O(M H H_P / I_M) (measured: 1.03). The two engines'
     jumps agree to the engines' f_P agreement.
     """
-    res = results[name]
     prog = res.scenario.program()
     pieces = prog.pieces
     flips = [i for i in range(1, len(pieces) - 1) if prog.signs[i] == -prog.signs[i - 1] != 0.0]
