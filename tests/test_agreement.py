@@ -123,7 +123,7 @@ NAMES = [n if n in FAST else pytest.param(n, marks=pytest.mark.slow) for n in SC
 
 
 def _run(names) -> dict:
-    runs = run_many([SCENARIOS[n] for n in names], ["mujoco", "reference:corrected"], processes=2)
+    runs = run_many([SCENARIOS[n] for n in names], ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(names, runs, strict=True))
 
 

@@ -232,7 +232,7 @@ def reduced(tmp_path_factory):
         robustness=False,
         optimize_evaluations=6,
     )
-    written = design("cycloidal-v0.01", out, settings=settings, optimize=True, jobs=2,
+    written = design("cycloidal-v0.01", out, settings=settings, optimize=True, workers=2,
                      progress=False)  # fmt: skip
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
@@ -249,7 +249,7 @@ def small(tmp_path_factory):
         robustness=False,
         optimize_evaluations=SMALL_EVALUATIONS,
     )
-    written = design("cycloidal-v0.04", out, "reference", settings, optimize=True, jobs=1,
+    written = design("cycloidal-v0.04", out, "reference", settings, optimize=True, workers=1,
                      progress=False)  # fmt: skip
     return out, written, json.loads((out / "design.json").read_text(encoding="utf-8"))
 
@@ -300,7 +300,7 @@ def test_best_toml_loads_and_runs(small):
     best = best.replace(
         simulation={"rtol": num["reference_rtol"], "output_step": num["output_step"]}
     )
-    r = run(best, engine="reference").reference
+    r = run(best, engines="reference").reference
     after = (r.time > best.motion.T) & (
         r.time <= best.motion.T + doc["numerics"]["window_after_stop"]
     )
@@ -358,7 +358,7 @@ def test_robustness_and_the_textbook_check_on_one_shaper():
         bases=("cycloidal",), shapers=("ZV",), frequency_errors=(0.1,), end_fractions=(0.5,),
         textbook_errors=(),
     )  # fmt: skip
-    doc, plan, _ = run_design("cycloidal-v0.01", "reference", settings, jobs=2, progress=False)
+    doc, plan, _ = run_design("cycloidal-v0.01", "reference", settings, workers=2, progress=False)
     rob = doc["robustness"]
     assert [c["key"] for c in rob["conditions"]] == [c.key for c in conditions((0.1,), (0.5,))]
     for key in ("frequency+0.1", "end+0.5"):
@@ -388,8 +388,8 @@ def _cli(*args: str, cwd: Path | None = None):
     "args, fragment",
     [
         (["design", "--preset", "nope", "--out", "x"], "preset"),
-        (["design", "--preset", "cycloidal-v0.01", "--out", "x", "--optimize-band", "0.7"],
-         "frequency errors"),
+        (["design", "--preset", "cycloidal-v0.01", "--out", "x", "--optimize", "--optimize-band",
+          "0.7"], "--optimize-band: must be a number in [0, 0.5)"),
         (["design", "--out", "x"], "SCENARIO.toml"),
         (["video", "--compare", "cycloidal-v0.01", "nope.toml", "--out", "v.mp4"], "nope.toml"),
         (["video", "--compare", "cycloidal-v0.01", "cycloidal-v0.04", "--out", "v.mp4",
@@ -418,7 +418,7 @@ def test_the_robust_optimizer_judges_the_band(tmp_path):
         bases=("polynomial-7",), shapers=("2-mode",), robustness=False, optimize_evaluations=2,
         optimize_band=0.1,
     )  # fmt: skip
-    written = design("cycloidal-v0.01", tmp_path, "reference", settings, optimize=True, jobs=2,
+    written = design("cycloidal-v0.01", tmp_path, "reference", settings, optimize=True, workers=2,
                      progress=False)  # fmt: skip
     doc = json.loads(written["design.json"].read_text(encoding="utf-8"))
     opt = doc["optimization"]

@@ -88,7 +88,7 @@ def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys, monkey
     monkeypatch.setattr(viz_modes, "write_figures", lambda result, out: [])
     out = tmp_path / "si"
     code = cli.main(["modes", "--preset", "si-high-speed-axis", "--at", "0.2,0.45",
-                     "--engine", "mujoco", "--out", str(out)])  # fmt: skip
+                     "--engines", "mujoco", "--out", str(out)])  # fmt: skip
     assert code == 0, capsys.readouterr().err
     want = modes_map(SI, positions=[0.2, 0.45], engines=("mujoco",))
     _, rows = _rows(out / "modes.csv")

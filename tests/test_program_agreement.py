@@ -63,14 +63,14 @@ def results(tmp_path_factory):
     """The slow tier's cases on MuJoCo and the corrected reference, over two processes."""
     scenarios = _scenarios(tmp_path_factory.mktemp("move"))
     scenarios = {n: sc for n, sc in scenarios.items() if n not in FAST}
-    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], processes=2)
+    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(scenarios, runs, strict=True))
 
 
 @pytest.fixture(scope="module")
 def fast_results():
     """The default tier's cases on MuJoCo and the corrected reference."""
-    runs = run_many([preset(n) for n in FAST], ["mujoco", "reference:corrected"], processes=1)
+    runs = run_many([preset(n) for n in FAST], ["mujoco", "reference:corrected"], workers=1)
     return dict(zip(FAST, runs, strict=True))
 
 

@@ -32,8 +32,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         os.environ[engines.MUJOCO_PATH_ENV] = args.mujoco_path
     result = run(
         scenario,
-        engine=args.engine,
-        reference_variant=args.reference_variant,
+        engines=args.engines,
         budget=args.budget,
         progress=True,
     )
@@ -64,8 +63,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     report = reproduce(
         args.out,
+        replace=args.replace,
         video=args.video,
-        jobs=args.jobs,
+        workers=args.workers,
         sensitivity=not args.no_sensitivity,
         publish=args.publish,
     )
@@ -84,6 +84,11 @@ def cmd_video(args: argparse.Namespace) -> int:
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
     if args.compare:
+        if args.mode is not None or args.at is not None:
+            from feeddrive_mj.checks import ScenarioError
+
+            option = "--mode" if args.mode is not None else "--at"
+            raise ScenarioError(f"{option}: not with --compare (a mode's video is of one scenario)")
         check_options(args.out, **options)
         check_writable_parent(args.out)
         return _compare_video(args, options)
@@ -92,7 +97,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    result = run(scenario, engine="both", budget=args.budget, progress=True)
+    result = run(scenario, budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
@@ -121,13 +126,26 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
 
 def cmd_modes(args: argparse.Namespace) -> int:
     """``feeddrive modes``; returns the exit status."""
-    from feeddrive_mj.runs.modes import engine_names, map_positions, modes_map, summary_lines
+    from feeddrive_mj import engines as engine_registry
+    from feeddrive_mj.runs.modes import (
+        check_map_cost,
+        map_positions,
+        modes_map,
+        summary_lines,
+    )
+    from feeddrive_mj.runs.output import MODES_FILES, check_target
 
     scenario = _scenario(args)
+    check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
+    engines = engine_registry.select(args.engines)
+    cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
-    engines = engine_names(args.engine, args.reference_variant)
+    print(
+        f"modes: {cost} linearizations ({len(positions)} positions x {len(engines)} engines)",
+        file=sys.stderr,
+    )
     result = modes_map(scenario, positions, engines)
-    written = result.write(args.out)
+    written = result.write(args.out, replace=args.replace)
     print("\n".join(summary_lines(result)))
     print(f"wrote {', '.join(sorted(written))} to {args.out}")
     return 0
@@ -149,28 +167,37 @@ def cmd_program(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
-    from feeddrive_mj import engines as engine_registry
     from feeddrive_mj.inputs.sweep import load_sweep
+    from feeddrive_mj.runs.executor import check_address, probe
     from feeddrive_mj.runs.sweep import run_sweep
 
-    if args.scheduler not in (None, "local") and args.workers is not None:
-        raise ValueError("--workers: not used with --scheduler ADDRESS (the cluster has its own)")
-    names = engine_registry.expand(args.engine, args.reference_variant)
-    sweep = load_sweep(args.sweep_file)  # every point validated before anything runs
+    if args.scheduler not in (None, "local"):
+        check_address(args.scheduler)
+        if args.workers is not None:
+            raise ValueError(
+                "--workers: not used with --scheduler ADDRESS (the cluster has its own)"
+            )
+        probe(args.scheduler)  # an address that does not answer fails before anything else
+    sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
     report = run_sweep(
         sweep,
         args.out,
-        names,
+        args.engines,
         workers=args.workers,
         scheduler=args.scheduler,
         keep_histories=args.keep_histories,
         progress=not args.no_progress,
         figures=not args.no_figures,
+        budget=args.budget,
+        replace=args.replace,
+        announce=lambda line: print(line, file=sys.stderr),
     )
     print(
         f"sweep: {report.n_points} points x {report.n_engines} engines: ran {report.ran}, "
         f"skipped {report.skipped} finished before, {report.errors} error rows"
     )
+    for text, count in report.causes.items():
+        print(f"sweep: {count} error rows: {text}", file=sys.stderr)
     for engine, fits in report.fits.items():
         fit = fits.get("h1_after_stop_10")
         if fit is not None:
@@ -193,7 +220,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     check_size(args.size)
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
-    a, b = run_many(scenarios, ["mujoco"], processes=2)
+    a, b = run_many(scenarios, "mujoco", workers=2, budget=args.budget)
     facts = render_comparison(a, b, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "
@@ -204,12 +231,22 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
 
 def cmd_design(args: argparse.Namespace) -> int:
     """``feeddrive design``; returns the exit status."""
+    from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
 
-    settings = Settings(optimize_band=args.optimize_band, robustness=not args.no_robustness)
+    if args.optimize_band is not None and not args.optimize:
+        raise ScenarioError("--optimize-band: only with --optimize (it sets the optimizer's band)")
+    settings = Settings(optimize_band=args.optimize_band or 0.0, robustness=not args.no_robustness)
     written = design(
-        _scenario(args), args.out, args.engine, settings, args.optimize, jobs=args.jobs
+        _scenario(args),
+        args.out,
+        args.engines,
+        settings,
+        args.optimize,
+        workers=args.workers,
+        replace=args.replace,
+        budget=args.budget,
     )
     for line in summary_lines(written["design.json"]):
         print(line)
