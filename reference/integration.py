@@ -49,6 +49,7 @@ __all__ = [
     "hold_segments",
     "program_segments",
     "segment_indices",
+    "solver_info",
 ]
 
 #: Default relative tolerance of DOP853 (``atol = rtol * ReferenceModel.scales()``). Chosen for
@@ -62,6 +63,22 @@ DEFAULT_RTOL = 3e-13
 
 #: Integration method (8th order Dormand-Prince with 7th order dense output).
 METHOD = "DOP853"
+
+
+def solver_info(
+    stats: dict[str, Any], rtol: float, atol: np.ndarray, names: Iterable[str], breakpoints: Any
+) -> dict[str, Any]:
+    """The solver's part of a run's ``info``: method, right-hand side, tolerances (``atol`` by
+    state name), evaluations, segments and the program's breakpoints."""
+    return {
+        "solver": f"scipy.integrate.solve_ivp({METHOD}), piecewise between breakpoints",
+        "rhs": stats["rhs"],
+        "rtol": float(rtol),
+        "atol": {k: float(x) for k, x in zip(names, atol, strict=True)},
+        "nfev": stats["nfev"],
+        "segments": stats["segments"],
+        "breakpoints": [float(x) for x in breakpoints],
+    }
 
 
 class ReferenceDivergenceError(RuntimeError):
@@ -98,6 +115,10 @@ class ReferenceModel:
     The instance holds floats, the (frozen) scenario and the choice of path only: it pickles,
     and every method is a pure function of its arguments.
     """
+
+    #: Length of the state vector (:data:`~feeddrive_reference.equations.STATE_NAMES`); the
+    #: servo model (:mod:`feeddrive_reference.servo`) has more.
+    n_states = 10
 
     def __init__(
         self,
@@ -258,7 +279,7 @@ class ReferenceModel:
         rtol = DEFAULT_RTOL if rtol is None else float(rtol)
         atol = rtol * self.scales() if atol is None else atol
         idx = segment_indices(segs, t_eval)
-        out = np.empty((10, t_eval.size))
+        out = np.empty((self.n_states, t_eval.size))
         y = self._initial_state(y0, t0)
         t = float(t0)
         t_last = float(t_eval[-1])
@@ -286,9 +307,9 @@ class ReferenceModel:
         return out
 
     def _initial_state(self, y0: ArrayLike, t0: float) -> np.ndarray:
-        """``y0`` as a fresh float array of shape (10,), checked finite."""
+        """``y0`` as a fresh float array of shape (n_states,), checked finite."""
         y = np.array(y0, dtype=float)
-        if y.shape != (10,) or not np.isfinite(y).all():
+        if y.shape != (self.n_states,) or not np.isfinite(y).all():
             raise ReferenceDivergenceError(
                 f"reference ({self.variant}): scenario {self.scenario.name!r}: non-finite or "
                 f"malformed initial state at t = {t0:.6g}"

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT, agreement, peaks, tracking_error
+from feeddrive_mj.analysis.servo import servo_metrics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
@@ -107,12 +108,15 @@ def summarize(
     responses: Mapping[str, Response],
     pairs: Sequence[tuple[str, str]],
     tracked: str | None,
+    settle_tolerance: float | None = None,
 ) -> dict[str, Any]:
     """The content of summary.json: peaks per engine, agreement, parameters, provenance.
 
     ``pairs`` are the (engine, against) pairs compared (the registry's
     :func:`feeddrive_mj.engines.comparison_pairs`); ``tracked`` is the engine whose tracking
-    error is reported (a simulator), or None.
+    error is reported (a simulator), or None. With a servo drive each engine also has a
+    ``servo`` block (:mod:`feeddrive_mj.analysis.servo`; ``settle_tolerance`` a fraction of
+    the travel), and the tracking error is the following error's (in that block).
     """
     sc = scenario
     T = sc.motion.T
@@ -124,7 +128,10 @@ def summarize(
             "equilibrium_end": resp.equilibrium_end,
             "info": resp.info,
         }
-    agree = agreement_of(sc, responses, pairs, tracked)
+        if resp.servo:
+            engines[name]["servo"] = servo_metrics(resp, sc, settle_tolerance)
+    servo = sc.drive is not None
+    agree = agreement_of(sc, responses, pairs, None if servo else tracked)
     out: dict[str, Any] = {
         "scenario": sc.name,
         "windows": {

@@ -36,6 +36,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         budget=args.budget,
         progress=True,
     )
+    result.settle_tolerance = args.settle_tolerance
     written = result.write(args.out, plot=not args.no_plot, replace=args.replace)
     for name, dt in result.timings.items():
         print(f"{result.scenario.name}: {name} {dt:.2f} s")
@@ -75,6 +76,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     """``feeddrive video``; returns the exit status."""
+    from feeddrive_mj.inputs.drive import refuse_servo
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
     from feeddrive_mj.viz.video.options import check_options
@@ -97,6 +99,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
+    refuse_servo(scenario, "feeddrive video")  # before the run
     result = run(scenario, budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
@@ -234,12 +237,15 @@ def cmd_design(args: argparse.Namespace) -> int:
     from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
+    from feeddrive_mj.inputs.drive import refuse_servo
 
     if args.optimize_band is not None and not args.optimize:
         raise ScenarioError("--optimize-band: only with --optimize (it sets the optimizer's band)")
     settings = Settings(optimize_band=args.optimize_band or 0.0, robustness=not args.no_robustness)
+    scenario = _scenario(args)
+    refuse_servo(scenario, "feeddrive design")  # before any run
     written = design(
-        _scenario(args),
+        scenario,
         args.out,
         args.engines,
         settings,
