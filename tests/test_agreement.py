@@ -21,7 +21,7 @@ import pytest
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, SERVO_PRESETS, preset
-from feeddrive_mj.inputs.scenario import loads_scenario
+from feeddrive_mj.inputs.scenario import Scenario, loads_scenario, scenario_from_dict
 from feeddrive_mj.runs.runner import run_many
 
 #: docs/metrics.md: NRMSE of every contract signal. The measured worst is 3.9e-7 (N,
@@ -70,40 +70,46 @@ mass = "kg"
 """
 
 
-def _paper(motion: str, extra: str = "", machine_edits: dict[str, str] | None = None) -> str:
-    text = PRESETS["cycloidal-v0.01"].toml()
-    head, rest = text.split("[motion]", 1)
-    for key, value in (machine_edits or {}).items():
-        lines = [ln for ln in head.splitlines() if not ln.startswith(f"{key} = ")]
-        i = next(i for i, ln in enumerate(lines) if ln.startswith("[machine]"))
-        lines.insert(i + 1, f"{key} = {value}")
-        head = "\n".join(lines) + "\n"
-    tail = rest.split("[cutting]", 1)[1].split("[simulation]", 1)[1]
-    sim = tail.split("[units]", 1)
-    return f"{head}[motion]\n{motion}\n{extra}\n[simulation]\n{sim[0].split(chr(10), 1)[1]}"
+def _unlike(
+    name: str,
+    motion: dict[str, object],
+    t_end: float,
+    cutting: dict[str, float] | None = None,
+    machine: dict[str, float] | None = None,
+) -> Scenario:
+    """The paper's machine (cycloidal-v0.01) with its own move, observation window, cutting
+    force and machine edits: every section built from data, so a key that the preset stops
+    having fails here instead of leaving the scenario as it was."""
+    d = preset("cycloidal-v0.01").to_dict()
+    unknown = set(machine or {}) - set(d["machine"])
+    assert not unknown, f"not machine keys: {unknown}"
+    d.update(name=name, motion=motion, cutting=cutting or {})
+    d["machine"] = {**d["machine"], **(machine or {})}
+    d["simulation"] = {**d["simulation"], "t_end": t_end}
+    return scenario_from_dict(d)
 
 
 UNLIKE = {
-    "reverse": loads_scenario(
-        _paper('profile = "cycloidal"\ns_start = 0.7\ns_end = 0.2\nduration = 30.0\n').replace(
-            "t_end = 120.0", "t_end = 70.0"
-        ),
-        name="reverse",
+    "reverse": _unlike(
+        "reverse", {"profile": "cycloidal", "s_start": 0.7, "s_end": 0.2, "duration": 30.0}, 70.0
     ),
-    "cutting": loads_scenario(
-        _paper(
-            'profile = "cycloidal"\ns_start = 0.4\ns_end = 0.8\nduration = 40.0\n',
-            "[cutting]\nf_cx = 3e-6\nf_cy = 2e-6\n",
-        ).replace("t_end = 120.0", "t_end = 70.0"),
-        name="cutting",
+    "cutting": _unlike(
+        "cutting",
+        {"profile": "cycloidal", "s_start": 0.4, "s_end": 0.8, "duration": 40.0},
+        70.0,
+        cutting={"f_cx": 3e-6, "f_cy": 2e-6},
     ),
-    "off-centre-a-ne-b": loads_scenario(
-        _paper(
-            'profile = "asymmetric-cycloidal"\ns_start = 0.1\ns_end = 0.55\nduration = 30.0\n'
-            "peak_fraction = 0.4\n",
-            machine_edits={"a": "0.06", "b": "0.14", "I_M": "0.00025"},
-        ).replace("t_end = 120.0", "t_end = 60.0"),
-        name="off-centre-a-ne-b",
+    "off-centre-a-ne-b": _unlike(
+        "off-centre-a-ne-b",
+        {
+            "profile": "asymmetric-cycloidal",
+            "s_start": 0.1,
+            "s_end": 0.55,
+            "duration": 30.0,
+            "peak_fraction": 0.4,
+        },
+        60.0,
+        machine={"a": 0.06, "b": 0.14, "I_M": 0.00025},
     ),
     "si-machine": loads_scenario(SI_MACHINE, name="si-machine"),
 }
@@ -114,13 +120,33 @@ SCENARIOS = {
     **{n: preset(n) for n in PRESETS if n not in (*PROGRAM_PRESETS, *SERVO_PRESETS)},
     **UNLIKE,
 }
+#: The default tier's scenarios: a paper preset and the scenario of the worst measured NRMSE
+#: (N on off-centre-a-ne-b), the two shortest runs of their kind; the slow tier runs the rest.
+FAST = ("cycloidal-v0.04", "off-centre-a-ne-b")
+NAMES = [n if n in FAST else pytest.param(n, marks=pytest.mark.slow) for n in SCENARIOS]
+
+
+def _run(names) -> dict:
+    runs = run_many([SCENARIOS[n] for n in names], ["mujoco", "reference:corrected"], workers=2)
+    return dict(zip(names, runs, strict=True))
 
 
 @pytest.fixture(scope="module")
-def results():
-    """Every scenario on MuJoCo and the corrected reference, over two processes."""
-    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], workers=2)
-    return dict(zip(SCENARIOS, runs, strict=True))
+def fast_results():
+    """The default tier's scenarios on MuJoCo and the corrected reference."""
+    return _run(FAST)
+
+
+@pytest.fixture(scope="module")
+def slow_results():
+    """Every other scenario on MuJoCo and the corrected reference, over two processes."""
+    return _run([n for n in SCENARIOS if n not in FAST])
+
+
+@pytest.fixture
+def res(request, name: str):
+    """The run of the test's scenario, from the fixture of its tier."""
+    return request.getfixturevalue("fast_results" if name in FAST else "slow_results")[name]
 
 
 def test_unlike_scenarios_are_unlike_the_paper() -> None:
@@ -131,10 +157,8 @@ def test_unlike_scenarios_are_unlike_the_paper() -> None:
     assert UNLIKE["si-machine"].machine.k1 > 1e6
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_history_agreement(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_history_agreement(res, name: str) -> None:
     agree = agreement(res.mujoco, res.reference, res.scenario)
     for sig in COMPARED:
         err = agree[sig]["nrmse"]
@@ -142,28 +166,22 @@ def test_history_agreement(results, name: str) -> None:
         assert err <= NRMSE_TOL, f"{name}: NRMSE of {sig} is {err:.2e} > {NRMSE_TOL:g}"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_peak_h1_agreement(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_peak_h1_agreement(res, name: str) -> None:
     agree = agreement(res.mujoco, res.reference, res.scenario)
     for window, err in agree["h1"]["peak_error"].items():
         assert err <= PEAK_H1_TOL, f"{name}: peak h1 ({window}) differs by {err:.2e}"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_tracking(results, name: str) -> None:
-    res = results[name]
+@pytest.mark.parametrize("name", NAMES)
+def test_tracking(res, name: str) -> None:
     err = tracking_error(res.mujoco, res.scenario)["max_over_L"]
     assert err <= TRACK_TOL, f"{name}: |s - s_program| = {err:.2e} L > {TRACK_TOL:g} L"
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-@pytest.mark.slow
-def test_equilibria_agree(results, name: str) -> None:
+@pytest.mark.parametrize("name", NAMES)
+def test_equilibria_agree(res, name: str) -> None:
     """Both engines start from (and end at) the same static equilibrium."""
-    res = results[name]
     scale = max(abs(v) for k, v in res.reference.equilibrium_start.items() if k in ("h1", "h3"))
     for key in ("h1", "h3", "h5"):
         for which in ("equilibrium_start", "equilibrium_end"):
@@ -175,11 +193,10 @@ def test_equilibria_agree(results, name: str) -> None:
             assert abs(mj - ref) <= EQ_TOL * scale, f"{name} {which} {key}: {mj} vs {ref}"
 
 
-@pytest.mark.slow
-def test_signals_are_finite_and_on_one_grid(results) -> None:
-    for name, res in results.items():
-        assert np.array_equal(res.mujoco.time, res.reference.time), name
-        assert np.array_equal(res.mujoco.time, res.scenario.times()), name
-        for sig, x in res.mujoco.signals.items():
-            assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
-        assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)
+@pytest.mark.parametrize("name", NAMES)
+def test_signals_are_finite_and_on_one_grid(res, name: str) -> None:
+    assert np.array_equal(res.mujoco.time, res.reference.time), name
+    assert np.array_equal(res.mujoco.time, res.scenario.times()), name
+    for sig, x in res.mujoco.signals.items():
+        assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
+    assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)
