@@ -118,7 +118,7 @@ def main() -> int:
     totals: dict[str, list[list[float]]] = {"cyrk": [], "scipy": []}
     worst = 0.0
     for name in args.presets:
-        sc = engines.resolve(preset(name))
+        sc = preset(name, modes=engines.reference_modes)
         for variant in args.variants:
             for path in ("cyrk", "scipy"):  # warm: kernels, program, statics, caches
                 reference.simulate(sc, variant, integrator=path)

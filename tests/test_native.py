@@ -28,9 +28,10 @@ from feeddrive_mj import engines
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.engines.mujoco import callback, native, statics, stepping
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
-from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion import AccelerationSeries, MotionProgram
+from feeddrive_mj.runs.scenarios import preset
 
 if os.environ.get(native.ENV) == "python":
     pytest.skip(f"{native.ENV}=python: the native path is not under test", allow_module_level=True)
@@ -67,7 +68,7 @@ def _assert_identical(a: dict, b: dict) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in PRESETS if n not in SERVO_PRESETS])
 def test_every_preset_bit_identical(name: str) -> None:
-    sc = engines.resolve(preset(name))  # a shaper given by mode: both paths run one program
+    sc = preset(name)  # a shaper given by mode resolved when it loads: one program for both
     py = stepping.simulate(sc, path="python")
     nat = stepping.simulate(sc, path="native")
     assert (py["info"]["mujoco_path"], nat["info"]["mujoco_path"]) == ("python", "native")
@@ -263,7 +264,6 @@ def test_native_divergence_is_the_same_one_line_error() -> None:
 
 
 def test_path_choice_and_bad_values(monkeypatch) -> None:
-    from feeddrive_mj import engines
 
     assert (engines.MUJOCO_PATH_ENV, engines.MUJOCO_PATHS) == (native.ENV, native.CHOICES)
     monkeypatch.setenv(native.ENV, "python")
@@ -363,14 +363,16 @@ def test_cli_mujoco_path_is_recorded(tmp_path) -> None:
 
     from feeddrive_mj.cli import main
 
+    # the move and 5 time units after it: the path taken is the point, not the run's length
+    path = tmp_path / "short.toml"
+    path.write_text(preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0}).to_toml())
     for p in ("python", "native"):
         old = os.environ.get(native.ENV)
         try:
             rc = main(
                 [
                     "run",
-                    "--preset",
-                    "cycloidal-v0.04",
+                    str(path),
                     "--engines",
                     "mujoco",
                     "--mujoco-path",

@@ -111,7 +111,7 @@ def test_every_family_shaped_or_not_runs_compiled_on_cyrk(name: str) -> None:
     """Every program family and the shaped programs (a ShapedPiece of cycloids, a PolyPiece
     of shaped polynomials) run every segment on CyRK with the compiled right-hand side, and
     agree with SciPy's integrator on a window of 20 time units after the stop."""
-    sc = engines.resolve(preset(name))
+    sc = preset(name)
     sc = sc.replace(simulation={"t_end": sc.motion.T + 20.0})
     model = ReferenceModel(sc)
     from feeddrive_reference import compiled
@@ -131,7 +131,7 @@ def test_every_family_shaped_or_not_runs_compiled_on_cyrk(name: str) -> None:
 def test_polynomial_and_shaped_pieces_run_compiled_on_cyrk(name: str) -> None:
     """The fast tier's share of the test above: a PolyPiece program and a ShapedPiece one,
     the move and 1 time unit after it, corrected."""
-    sc = engines.resolve(preset(name))
+    sc = preset(name)
     sc = sc.replace(simulation={"t_end": sc.motion.T + 1.0})
     a = reference.simulate(sc)
     b = reference.simulate(sc, integrator="scipy")

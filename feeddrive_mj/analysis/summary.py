@@ -145,6 +145,7 @@ def summarize(
     }
     if agree.tracking_error is not None:
         out["tracking_error"] = dict(agree.tracking_error)
+    out["numerics"] = sc.numerics.to_dict()  # the run's steps, grid and breakpoints
     out["parameters"] = sc.to_dict()
     out["provenance"] = provenance()
     return out

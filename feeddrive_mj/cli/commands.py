@@ -14,6 +14,7 @@ from feeddrive_mj.cli.parser import EXIT_FAILED
 
 if TYPE_CHECKING:
     from feeddrive_mj.inputs.scenario import Scenario
+    from feeddrive_mj.viz.video.options import VideoOptions
 
 
 @contextlib.contextmanager
@@ -70,7 +71,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_presets(args: argparse.Namespace) -> int:
     """``feeddrive presets``; returns the exit status."""
-    from feeddrive_mj.inputs.presets import PRESETS, preset
+    from feeddrive_mj.inputs.presets import PRESETS
+    from feeddrive_mj.runs.scenarios import preset
 
     if args.show:
         preset(args.show)  # validates the name with a one-line error
@@ -103,10 +105,10 @@ def cmd_video(args: argparse.Namespace) -> int:
     from feeddrive_mj.inputs.drive import refuse_servo
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
-    from feeddrive_mj.viz.video.options import check_options
+    from feeddrive_mj.viz.video.options import VideoOptions, check_options
     from feeddrive_mj.viz.video.render import render_video
 
-    options = dict(
+    options = VideoOptions(
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
     if args.compare:
@@ -115,17 +117,17 @@ def cmd_video(args: argparse.Namespace) -> int:
 
             option = "--mode" if args.mode is not None else "--at"
             raise ScenarioError(f"{option}: not with --compare (a mode's video is of one scenario)")
-        check_options(args.out, **options)
+        check_options(args.out, options)
         check_writable_parent(args.out)
         return _compare_video(args, options)
     scenario = _scenario(args)
-    check_options(args.out, **options)  # bad options and a missing GL backend fail before the run
+    check_options(args.out, options)  # bad options and a missing GL backend fail before the run
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
     refuse_servo(scenario, "feeddrive video")  # before the run
     result = run(scenario, budget=args.budget, progress=True)
-    facts = render_video(result, args.out, **options)
+    facts = render_video(result, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
         f"magnification {facts['magnification']:.3g})"
@@ -133,7 +135,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> int:
+def _mode_video(args: argparse.Namespace, scenario: Scenario, options: VideoOptions) -> int:
     """``feeddrive video --mode N --at S``: one linear mode, animated."""
     from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.runs.modes import modes_at
@@ -143,7 +145,7 @@ def _mode_video(args: argparse.Namespace, scenario: Scenario, options: dict) -> 
         raise ScenarioError("mode: --mode N and --at S go together (mode N at table position S)")
     modes = modes_at(scenario, args.at)
     check_mode(modes, args.mode, args.at)
-    facts = render_mode_video(scenario, args.at, args.mode, modes, args.out, **options)
+    facts = render_mode_video(scenario, args.at, args.mode, modes, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, mode {facts['mode']['number']}: "
         f"{facts['mode']['label']}, magnification {facts['magnification']:.3g})"
@@ -196,6 +198,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``feeddrive sweep``; returns the exit status."""
     from feeddrive_mj.inputs.sweep import load_sweep
     from feeddrive_mj.runs.executor import check_address, probe
+    from feeddrive_mj.runs.scenarios import MODES
     from feeddrive_mj.runs.sweep import run_sweep
 
     if args.scheduler not in (None, "local"):
@@ -205,7 +208,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 "--workers: not used with --scheduler ADDRESS (the cluster has its own)"
             )
         probe(args.scheduler)  # an address that does not answer fails before anything else
-    sweep = load_sweep(args.sweep_file, budget=args.budget)  # every point validated now
+    # every point validated now, before anything runs
+    sweep = load_sweep(args.sweep_file, budget=args.budget, modes=MODES)
     report = run_sweep(
         sweep,
         args.out,
@@ -239,7 +243,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_FAILED if report.errors else 0
 
 
-def _compare_video(args: argparse.Namespace, options: dict) -> int:
+def _compare_video(args: argparse.Namespace, options: VideoOptions) -> int:
     """``feeddrive video --compare A B``: two programs side by side."""
     from feeddrive_mj.runs.runner import resolve_scenario, run_many
     from feeddrive_mj.viz.video.compare import check_comparable, check_size, render_comparison
@@ -248,7 +252,7 @@ def _compare_video(args: argparse.Namespace, options: dict) -> int:
     scenarios = [resolve_scenario(s) for s in args.compare]
     check_comparable(*scenarios)  # different machines fail before the runs
     a, b = run_many(scenarios, "mujoco", workers=2, budget=args.budget)
-    facts = render_comparison(a, b, args.out, **options)
+    facts = render_comparison(a, b, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames from t = {facts['t_start']:g}, "
         f"magnification {facts['magnification']:.3g})"

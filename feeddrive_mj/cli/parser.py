@@ -298,7 +298,7 @@ def _design(sub) -> None:
         type=_nonnegative_int,
         default=None,
         metavar="N",
-        help="with the reference alone ranking: how many of its best MuJoCo reruns (default 5; "
+        help="without --engines: how many of the reference's best MuJoCo reruns (default 5; "
         "0: none)",
     )
     _add_integrator_arg(p)

@@ -118,11 +118,11 @@ def run_design(
     if settings.optimize_band and not optimize:  # it would change the numerics, silently
         raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
-    sc = engine_registry.resolve(resolve_scenario(scenario))
+    sc = resolve_scenario(scenario)
     refuse_servo(sc, "feeddrive design")
+    confirm = settings.confirm if engines is None else 0  # named engines: no confirmation
     engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
-    confirm = settings.confirm if engines == (JUDGE,) else 0
     # loaded before the one pool's workers fork, so that they inherit them
     for name in (*engines, *([CONFIRMING] if confirm else [])):
         engine_registry.get(name)

@@ -73,7 +73,7 @@ class Settings:
         Half-width of the frequency band the optimized program must be good over (0: the
         nominal machine only) [-].
     confirm : int
-        With the reference alone deciding (``engine="reference"``, the default): MuJoCo reruns
+        With the default engines (``engines=None``: the reference decides alone): MuJoCo reruns
         its top ``confirm``, the given program and the paper's best
         (:mod:`feeddrive_mj.design.confirm`); 0: no confirmation.
     """

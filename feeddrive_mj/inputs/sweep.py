@@ -39,6 +39,7 @@ from typing import Any
 from feeddrive_mj.checks import ScenarioError, check_keys
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.inputs.scenario import (
+    ModalProvider,
     Scenario,
     load_scenario,
     read_text_file,
@@ -129,8 +130,10 @@ class SweepPoints(Sequence[SweepPoint]):
         keys: tuple[str, ...],
         row: Callable[[int], tuple[Any, ...]],
         n: int,
+        modes: ModalProvider | None = None,
     ) -> None:
         self._base, self._name, self._keys, self._row, self._n = base, name, keys, row, n
+        self._modes = modes
         self._ids: list[str] | None = None
 
     def __len__(self) -> int:
@@ -148,7 +151,9 @@ class SweepPoints(Sequence[SweepPoint]):
         i %= self._n
         values = self.values(i)
         try:
-            sc = scenario_from_dict(apply(self._base, dict(values)), name=self._name)
+            sc = scenario_from_dict(
+                apply(self._base, dict(values)), name=self._name, modes=self._modes
+            )
         except ScenarioError as exc:
             raise ScenarioError(f"{describe(i, values)}: {exc}") from None
         rid = scenario_id(sc)
@@ -195,8 +200,10 @@ def scenario_id(scenario: Scenario) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def load_sweep(path: str | Path, budget: float = 1.0) -> Sweep:
-    """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it).
+def load_sweep(path: str | Path, budget: float = 1.0, modes: ModalProvider | None = None) -> Sweep:
+    """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it;
+    ``modes``: the modal provider of a shaper given by ``mode = N``, resolved once, when the
+    base loads: the points keep its frequency).
 
     The file must be a regular UTF-8 file of at most ``MAX_FILE_BYTES`` (as a scenario file);
     ``budget`` multiplies :data:`~feeddrive_mj.inputs.sweep_axes.MAX_POINTS`.
@@ -214,7 +221,12 @@ def load_sweep(path: str | Path, budget: float = 1.0) -> Sweep:
         raise ScenarioError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
     try:
         return sweep_from_dict(
-            data, base_dir=path.resolve().parent, source=str(path), text=text, budget=budget
+            data,
+            base_dir=path.resolve().parent,
+            source=str(path),
+            text=text,
+            budget=budget,
+            modes=modes,
         )
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
@@ -226,16 +238,17 @@ def sweep_from_dict(
     source: str = "<sweep>",
     text: str = "",
     budget: float = 1.0,
+    modes: ModalProvider | None = None,
 ) -> Sweep:
-    """Expand and validate a sweep given as a dict in the file's layout (``budget`` as for
-    :func:`load_sweep`)."""
+    """Expand and validate a sweep given as a dict in the file's layout (``budget`` and
+    ``modes`` as for :func:`load_sweep`)."""
     if not isinstance(data, Mapping):
         raise ScenarioError("sweep file: must be a table with [base] and [sweep]")
     tables = check_keys("sweep file", dict(data), {"base", "sweep"})
     for name in ("base", "sweep"):
         if name not in tables:
             raise ScenarioError(f"[{name}]: missing table (required)")
-    base, name, replaced = _base(tables["base"], base_dir)
+    base, name, replaced = _base(tables["base"], base_dir, modes)
     mode, axes = _axes(tables["sweep"])
     limit = max_points(budget)
     if mode == "sample":
@@ -246,7 +259,7 @@ def sweep_from_dict(
     replaced += tuple(
         (k, other) for k in keys for other in partners(k) if _has(base, other) and other not in keys
     )
-    points = SweepPoints(base, name, keys, row, n)
+    points = SweepPoints(base, name, keys, row, n, modes)
     points.run_ids()  # every point validated now, before anything runs
     return Sweep(source, text, base, name, mode, keys, points, replaced)
 
@@ -316,7 +329,9 @@ def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dic
     return out
 
 
-def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str, tuple[tuple[str, str], ...]]:
+def _base(
+    table: Any, base_dir: Path, modes: ModalProvider | None = None
+) -> tuple[dict[str, Any], str, tuple[tuple[str, str], ...]]:
     """``[base]``: a preset or a scenario file, keys to drop, then overrides; its name; and the
     base keys the overrides replace (:data:`EXCLUSIVE`)."""
     if not isinstance(table, dict):
@@ -327,11 +342,11 @@ def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str, tuple[tuple[
     if "preset" in flat:
         if not isinstance(flat["preset"], str):
             raise ScenarioError(f"[base] preset: must be a preset name, got {flat['preset']!r}")
-        sc = preset(flat["preset"])
+        sc = preset(flat["preset"], modes)
     else:
         if not isinstance(flat["scenario"], str):
             raise ScenarioError(f"[base] scenario: must be a file name, got {flat['scenario']!r}")
-        sc = load_scenario(base_dir / flat["scenario"])
+        sc = load_scenario(base_dir / flat["scenario"], modes)
     data = sc.to_dict()
     unset = flat.get("unset", [])
     if not isinstance(unset, list) or not all(isinstance(k, str) for k in unset):
