@@ -264,9 +264,8 @@ class ReferenceModel:
     ) -> np.ndarray:
         """Integrate from ``y0`` at ``t0`` and sample the state at ``t_eval``.
 
-        Integrates segment by segment (never across a breakpoint of the program) with
-        :data:`METHOD` (CyRK's or ``scipy.integrate.solve_ivp``, :attr:`integrator`) and its
-        dense output at ``t_eval``.
+        Segment by segment (never across a breakpoint) with :data:`METHOD` (CyRK's or SciPy's,
+        :attr:`integrator`) and its dense output at ``t_eval``.
 
         Parameters
         ----------
