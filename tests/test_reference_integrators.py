@@ -23,9 +23,10 @@ from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import nrmse
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import SIGNALS
-from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
+from feeddrive_mj.inputs.presets import PAPER_PRESETS
 from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATOR_ENV
 from feeddrive_mj.runs.executor import map_ordered
+from feeddrive_mj.runs.scenarios import preset
 
 #: Acceptance threshold between the two integrators, every signal (module docstring).
 PATHS_NRMSE = 1e-10
