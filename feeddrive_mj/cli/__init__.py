@@ -1,4 +1,5 @@
-"""Command line: ``feeddrive {run, presets, reproduce, video, modes, program, sweep, design}``.
+"""Command line: ``feeddrive {run, presets, reproduce, video, modes, program, sweep, design,
+view}``.
 Parses and dispatches only: :mod:`.parser` builds the arguments, :mod:`.commands` calls the rooms.
 
 Errors are printed as one line (``feeddrive: error: ...``) with no traceback. Exit status

@@ -218,6 +218,25 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 
 #: Command name -> function (the parser's subcommands, :data:`.parser.SUBPARSERS`).
+def cmd_view(args: argparse.Namespace) -> int:
+    """``feeddrive view``; returns the exit status (Ctrl-C: 130, by the caller)."""
+    from feeddrive_mj.runs.view import replay_target
+    from feeddrive_mj.viz.view.studio import check_host, check_port, serve
+
+    check_host(args.host)  # a refused host or port fails before any run
+    check_port(args.port)
+    result = replay_target(args.target, args.preset, budget=args.budget)
+    serve(
+        result,
+        host=args.host,
+        port=args.port,
+        open_browser=args.open,
+        magnify=args.magnify,
+        speed=args.speed,
+    )
+    return 0
+
+
 COMMANDS = {
     "run": cmd_run,
     "presets": cmd_presets,
@@ -227,4 +246,5 @@ COMMANDS = {
     "program": cmd_program,
     "sweep": cmd_sweep,
     "design": cmd_design,
+    "view": cmd_view,
 }

@@ -224,8 +224,23 @@ def _design(sub) -> None:
     p.add_argument("--jobs", type=_positive_int, default=None, metavar="N", help="worker processes")
 
 
+def _view(sub) -> None:
+    p = sub.add_parser("view", help="replay a run in 3D in the browser (MuJoCo Studio, local)")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument(
+        "target", nargs="?", metavar="RUN_DIR|SCENARIO.toml", help="a run folder or a scenario"
+    )
+    g.add_argument("--preset", metavar="NAME", help="a built-in scenario, run first")
+    p.add_argument("--host", default="127.0.0.1", help="only 127.0.0.1 (or localhost) is allowed")
+    p.add_argument("--port", type=int, default=0, help="TCP port (default: first free from 8080)")
+    p.add_argument("--open", action="store_true", help="open the address in the browser")
+    p.add_argument("--magnify", type=_positive_float, default=None, metavar="X")
+    p.add_argument("--speed", type=_positive_float, default=None, metavar="R")
+    _add_budget_arg(p)
+
+
 #: Each command's arguments, in the order ``feeddrive --help`` lists them.
-SUBPARSERS = (_run, _presets, _reproduce, _video, _modes, _program, _sweep, _design)
+SUBPARSERS = (_run, _presets, _reproduce, _video, _modes, _program, _sweep, _design, _view)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -5,6 +5,7 @@
     DIR/design.json      every number (docs/design.md lists the keys)
     DIR/design.md        the report: modes, causes, ranking, the comparison with the paper's
                          programs, robustness, the textbook check, the optimizer
+    DIR/report.html      design.md with the ranking interactive (docs/browser.md)
     DIR/best.toml        the winning scenario (runnable with feeddrive run / feeddrive video)
     DIR/best-paper.toml  the best of the paper's programs, same machine and move time
     DIR/best-fixed.toml  the best fixed candidate, when the optimizer's program wins
@@ -33,6 +34,7 @@ from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text
+from feeddrive_mj.viz.html.reports import write_design_page
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
 from feeddrive_mj.viz import design_figures
 from feeddrive_mj.viz.program import sampled
@@ -148,12 +150,13 @@ def write(
         written[f"{role}.toml"] = atomic_write_text(
             out / f"{role}.toml", scenario_file(plan, cand, role)
         )
-    doc = {**doc, "files": sorted({*written, "design.json", "design.md"})}
+    doc = {**doc, "files": sorted({*written, "design.json", "design.md", "report.html"})}
     figures = _figures(doc, plan, out / "figures", jobs)
     written.update({f"figures/{p.name}": p for p in figures})
     doc["files"] = sorted({*doc["files"], *(f"figures/{p.name}" for p in figures)})
     written["design.json"] = atomic_write_text(out / "design.json", _json(doc))
     written["design.md"] = atomic_write_text(out / "design.md", render_markdown(_clean(doc)))
+    written["report.html"] = write_design_page(out, _clean(doc))
     report = time.perf_counter() - wall0
     timing = {**timing, "report": report, "total_with_report": timing["total"] + report}
     written["timing.json"] = atomic_write_text(out / "timing.json", _json(timing))

@@ -3,6 +3,7 @@
 ``feeddrive reproduce [--out DIR]`` calls :func:`reproduce`. It writes::
 
     DIR/report.md, DIR/report.json     the report (docs/reproduce.md)
+    DIR/report.html                    the report with interactive figures (docs/browser.md)
     DIR/figures/figNN.png, .svg        the counterparts of the paper's Figures 5-14
     DIR/figures/modes.png, .svg        natural frequencies against the table's position
     DIR/runs/<preset>/                 each run's CSVs, summary.json and scenario.toml
@@ -39,6 +40,7 @@ from feeddrive_mj.paper.experiments import (
     preset_of,
     sensitivity_scenarios,
 )
+from feeddrive_mj.paper.page import write_report_page
 from feeddrive_mj.paper.report import (
     README_BEGIN,
     README_END,
@@ -360,6 +362,8 @@ def reproduce(
             render_video(result, out / "videos" / f"{name}.mp4")
             clock.say(f"video {name}")
         clock.phase("videos")
+    write_report_page(out, results, report)
+    clock.phase("page")
 
     timing = clock.timing(jobs)
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")

@@ -219,6 +219,7 @@ class ModesResult:
     def write(self, out_dir: str | Path) -> dict[str, Path]:
         """Write every file of the module docstring into ``out_dir`` (each one atomically)."""
         from feeddrive_mj.viz import modes as viz_modes
+        from feeddrive_mj.viz.html.modes import write_modes_page
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -231,6 +232,7 @@ class ModesResult:
         }
         for path in viz_modes.write_figures(self, out):
             written[path.name] = path
+        written["report.html"] = write_modes_page(self, out)
         return written
 
 

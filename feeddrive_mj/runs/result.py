@@ -17,6 +17,7 @@ from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text
 from feeddrive_mj.results import Response, csv_name
 from feeddrive_mj.runs.output import staged_folder
+from feeddrive_mj.viz.html.run import write_run_page
 from feeddrive_mj.viz.plots import plot_responses, save_response_figure
 from feeddrive_mj.viz.style import PLOT_SIGNALS
 
@@ -62,7 +63,7 @@ class RunResult:
     def write(
         self, out_dir: str | Path, plot: bool = True, replace: bool = False
     ) -> dict[str, Path]:
-        """Write the CSV files, summary.json, scenario.toml and response.png into ``out_dir``.
+        """Write the CSV files, summary.json, scenario.toml, response.png and report.html.
 
         The folder is built under a temporary sibling name and renamed into place when it is
         complete (:func:`feeddrive_mj.runs.output.staged_folder`), so it holds one run's files
@@ -83,10 +84,13 @@ class RunResult:
             for name, resp in self.responses.items():
                 resp.to_csv(tmp / names[name])
             atomic_write_text(tmp / "scenario.toml", self.scenario.to_toml())
-            summary = json.dumps(self.summary(), indent=2, sort_keys=False) + "\n"
-            atomic_write_text(tmp / "summary.json", summary)
+            summary = self.summary()
+            atomic_write_text(tmp / "summary.json", json.dumps(summary, indent=2) + "\n")
             if plot:
                 save_response_figure(self.responses, self.scenario, tmp / "response.png")
+            write_run_page(
+                tmp, self.scenario, self.responses, summary, "response.png" if plot else None
+            )
             written = sorted(p.name for p in tmp.iterdir())
         return {name: target / name for name in written}
 

@@ -154,7 +154,8 @@ def run_sweep(
     progress : bool
         A progress bar on stderr (count, rate, time left).
     figures : bool
-        Draw the sweep's figures at the end (:mod:`feeddrive_mj.viz.sweep`).
+        Draw the sweep's figures and its report.html at the end (:mod:`feeddrive_mj.viz.sweep`,
+        :mod:`feeddrive_mj.viz.html.sweep`).
     """
     engines = tuple(engines)
     store = SweepStore(out_dir, engines)
@@ -203,6 +204,10 @@ def run_sweep(
         from feeddrive_mj.viz.sweep import save_sweep_figures
 
         report.written += save_sweep_figures(table.to_pydict(), sweep.axes, engines, store.root)
+    if figures and not report.interrupted and table.num_rows:
+        from feeddrive_mj.viz.html.sweep import write_sweep_page
+
+        report.written.append(write_sweep_page(table.to_pydict(), sweep.axes, engines, store.root))
     return report
 
 

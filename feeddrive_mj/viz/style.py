@@ -186,3 +186,37 @@ DESIGN_SIGNAL_MARKERS: dict[str, str] = {"h1": "^", "h3": "s", "h5": "x", "theta
 DESIGN_PROGRAM_COLORS = ("#0072B2", "#D55E00", "#009E73", "#56606B")
 #: Compare video: the left (A) and right (B) machines' h1 traces and captions.
 COMPARE_RGB: tuple[RGB, RGB] = ((0.16, 0.42, 0.80), (0.85, 0.37, 0.0))
+
+
+# --------------------------------------------------------------------------------------------
+# The interactive pages (report.html, feeddrive_mj.viz.html; Bokeh colours and widths in px)
+# --------------------------------------------------------------------------------------------
+
+#: Engine -> (label, line colour, line width [px], alpha), drawn in this order: the reference
+#: wide and light under the thin MuJoCo line, as in response.png.
+HTML_ENGINE_STYLE: dict[str, tuple[str, str, float, float]] = {
+    "reference:corrected": ("reference (corrected)", "#404040", 4.0, 0.45),
+    "reference:as-printed": ("reference (as printed)", "#ff7f0e", 2.0, 0.8),
+    "mujoco": ("MuJoCo", "#1f77b4", 1.3, 1.0),
+}
+#: Colours of further series (programs, modes, sweep engines not above), colour-blind safe.
+HTML_SERIES_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+#: The stop (t = T) marked on time histories.
+HTML_STOP_LINE: dict[str, Any] = dict(line_color="#808080", line_dash="dotted", line_width=1.2)
+#: Height of one time-history or x-y plot [px]; a table's row height [px].
+HTML_PLOT_HEIGHT = 260
+HTML_TABLE_ROW_HEIGHT = 25
+#: Page width limit [px] and the page's style sheet (headings, text, captions, code).
+HTML_MAX_WIDTH = 1200
+HTML_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1200px;
+       padding: 0 1em; color: #1a1a1f; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.3em; margin-top: 1.6em; } h3 { font-size: 1.1em; }
+.caption { font-style: italic; color: #444; margin: 0.2em 0 1.2em 0; }
+.note { color: #555; font-size: 0.9em; }
+code, pre { background: #f4f4f4; font-size: 0.88em; }
+pre { padding: 0.6em; overflow-x: auto; }
+table.md { border-collapse: collapse; } table.md td, table.md th { border: 1px solid #ccc;
+       padding: 2px 6px; }
+img { max-width: 100%; }
+"""

@@ -198,6 +198,8 @@ def _make_ghost(spec: Any) -> None:
             _shrink_depth(g)
         for el in [*body.sites, *body.cameras, *body.lights]:
             ghost.delete(el)
+    for el in [*ghost.materials, *ghost.textures]:  # the ghost's geoms use none of them
+        ghost.delete(el)
     frame = spec.worldbody.add_frame()
     frame.attach_body(base, GHOST_PREFIX, "")
 
@@ -233,6 +235,14 @@ def _studio(spec: Any, machine: Machine) -> None:
         if g.type == mujoco.mjtGeom.mjGEOM_PLANE:
             g.rgba = [0.0, 0.0, 0.0, 0.0]
             g.material = ""
+    # Drop what the render model never draws: the skybox (the renderers switch it off; 4.7 MB
+    # of the compiled model) and the floor's material and checker texture.
+    used = {g.material for g in spec.geoms}
+    for mat in [m for m in spec.materials if m.name not in used]:
+        spec.delete(mat)
+    kept = {t for m in spec.materials for t in m.textures if t}
+    for tex in [t for t in spec.textures if t.name not in kept]:
+        spec.delete(tex)
     mat = spec.add_material(
         name="video/backdrop", rgba=list(BACKDROP_RGB) + [1.0], emission=0.5, specular=0.0
     )
