@@ -134,9 +134,9 @@ def xy_figure(
                 ok &= y > 0
             x, y = x[ok], y[ok]
         # float32 for display: 7 significant digits, half the bytes (the data files are exact)
-        src = ColumnDataSource({"x": x.astype(np.float32), "y": y.astype(np.float32),
-                                "label": [s.label] * len(x)})
-        style = dict(color=s.color, alpha=s.alpha, legend_label=s.label)
+        src = ColumnDataSource({"x": x.astype(np.float32), "y": y.astype(np.float32)})
+        # the renderer's name is the hover's label ($name): no per-point label column
+        style = dict(color=s.color, alpha=s.alpha, legend_label=s.label, name=s.label)
         if s.dash == "none" or markers:
             renderers.append(fig.scatter("x", "y", source=src, size=3 + 1.5 * s.width, **style))
         if s.dash != "none":
@@ -148,7 +148,7 @@ def xy_figure(
     fig.add_tools(
         HoverTool(
             renderers=renderers,
-            tooltips=[("", "@label"), (x_label, "@x{0.[000]e+0}"), (y_label, "@y{0.[0000]e+0}")],
+            tooltips=[("", "$name"), (x_label, "@x{0.[000]e+0}"), (y_label, "@y{0.[0000]e+0}")],
             mode="mouse",
         )
     )
@@ -197,6 +197,7 @@ def time_histories(
             vlines=() if stop is None else (stop,),
             max_points=max_points,
         )
+        fig.name = f"time-history:{signal}"  # the tests find the plot by this name
         x_range = fig.x_range
         figs.append(fig)
     return figs
