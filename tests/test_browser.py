@@ -122,9 +122,7 @@ CANVAS_COLOURS = """() => {
   walk(document);
   return out;
 }"""
-N_FIGURES = (
-    "() => [...Bokeh.documents[0].all_models].filter(m => m.type === 'Figure').length"
-)
+N_FIGURES = "() => [...Bokeh.documents[0].all_models].filter(m => m.type === 'Figure').length"
 
 
 def _check_page(ctx, path: Path, min_figures: int, min_tables: int = 0):
@@ -188,8 +186,9 @@ def test_run_page_draws_zooms_sorts_and_fits_its_budget(browser, run_dir):
     box = page.locator("canvas").first.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.wheel(0, -400)
+    span = before[1] - before[0]
     page.wait_for_function(
-        f"() => {{ const r = ({rng})('time-history:h1'); return r[1] - r[0] < {before[1] - before[0]}; }}",
+        f"() => {{ const r = ({rng})('time-history:h1'); return r[1] - r[0] < {span}; }}",
         timeout=IDLE_TIMEOUT_MS,
     )
     after = page.evaluate(rng, "time-history:h1")
@@ -340,7 +339,9 @@ def test_view_serves_the_machine_and_the_time_slider_moves_it(browser, run_dir):
 
         def drawn():
             img = _scene(page)
-            return img if _colours(img) >= MIN_SCENE_COLOURS and _blue(img) >= MIN_TABLE_PX else None
+            return (
+                img if _colours(img) >= MIN_SCENE_COLOURS and _blue(img) >= MIN_TABLE_PX else None
+            )
 
         _wait_for(drawn, "the machine drawn")
         time.sleep(2.0)  # the stream settles (the first frames arrive as the page starts)

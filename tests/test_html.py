@@ -99,7 +99,9 @@ def test_page_is_self_contained(tmp_path):
     text = page.write(tmp_path / "p.html").read_text(encoding="utf-8")
     assert not re.search(r"<script[^>]*\bsrc\s*=", text)  # every script inline
     markup = re.sub(r"<script[^>]*>.*?</script>", "", text, flags=re.S)  # BokehJS's own strings
-    assert not re.search(r"""<(link|img|iframe|video|source)[^>]+(src|href)\s*=\s*["'](?!data:)""", markup)
+    assert not re.search(
+        r"""<(link|img|iframe|video|source)[^>]+(src|href)\s*=\s*["'](?!data:)""", markup
+    )
     assert "Bokeh" in text and "cdn.bokeh.org" not in text
 
 

@@ -34,9 +34,9 @@ from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text
-from feeddrive_mj.viz.html.reports import write_design_page
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
 from feeddrive_mj.viz import design_figures
+from feeddrive_mj.viz.html.reports import write_design_page
 from feeddrive_mj.viz.program import sampled
 
 #: Programs drawn in programs.png: the best few and the best of the paper's.

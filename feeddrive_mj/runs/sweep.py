@@ -200,15 +200,20 @@ def run_sweep(
         report.fits = fits(table, sweep.axes[0], engines)
         text = json.dumps({"axis": sweep.axes[0], "fits": report.fits}, indent=2) + "\n"
         report.written.append(atomic_write_text(store.root / "fits.json", text))
-    if figures and not report.interrupted and len(sweep.axes) in (1, 2) and table.num_rows:
-        from feeddrive_mj.viz.sweep import save_sweep_figures
-
-        report.written += save_sweep_figures(table.to_pydict(), sweep.axes, engines, store.root)
     if figures and not report.interrupted and table.num_rows:
-        from feeddrive_mj.viz.html.sweep import write_sweep_page
-
-        report.written.append(write_sweep_page(table.to_pydict(), sweep.axes, engines, store.root))
+        report.written += _draw(table.to_pydict(), sweep.axes, engines, store.root)
     return report
+
+
+def _draw(
+    data: dict[str, list[Any]], axes: Sequence[str], engines: Sequence[str], root: Path
+) -> list[Path]:
+    """The sweep's figures (one or two axes) and its report.html; returns their paths."""
+    from feeddrive_mj.viz.html.sweep import write_sweep_page
+    from feeddrive_mj.viz.sweep import save_sweep_figures
+
+    written = save_sweep_figures(data, axes, engines, root) if len(axes) in (1, 2) else []
+    return [*written, write_sweep_page(data, axes, engines, root)]
 
 
 def _record(store: SweepStore, outcome: PointOutcome, scenario: Scenario) -> None:

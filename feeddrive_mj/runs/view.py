@@ -36,7 +36,9 @@ def read_run_folder(folder: str | Path) -> RunResult:
     n_ref = sum(1 for e in engines if e.startswith("reference"))
     responses: dict[str, Response] = {}
     for engine in engines:
-        name = "reference.csv" if n_ref == 1 and engine.startswith("reference") else csv_name(engine)
+        name = (
+            "reference.csv" if n_ref == 1 and engine.startswith("reference") else csv_name(engine)
+        )
         path = folder / name
         if not path.is_file():
             raise ScenarioError(f"{folder}: no {name} for engine {engine} (summary.json names it)")

@@ -10,7 +10,7 @@ plot of data), embedded.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -18,8 +18,9 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.viz.html.page import Page
 from feeddrive_mj.viz.html.plots import Series, engine_order, engine_series, series_color, xy_figure
 
-if TYPE_CHECKING:
-    from feeddrive_mj.viz.modes import ModesData
+#: What the page draws: the ``ModesData`` protocol of :mod:`feeddrive_mj.viz.modes` (a
+#: ``ModesResult``), named loosely here because that module imports matplotlib.
+ModesData = Any
 
 
 def _frequency_map(data: ModesData) -> object:

@@ -31,8 +31,12 @@ NUMBER_FORMAT: dict[str, Any] = dict(
     precision=4, power_limit_low=-3, power_limit_high=5, nan_format="-", null_format="-"
 )
 #: Media types of the files a page embeds.
-MEDIA_TYPES = {".png": "image/png", ".svg": "image/svg+xml", ".mp4": "video/mp4",
-               ".gif": "image/gif"}
+MEDIA_TYPES = {
+    ".png": "image/png",
+    ".svg": "image/svg+xml",
+    ".mp4": "video/mp4",
+    ".gif": "image/gif",
+}
 
 
 def _bokeh_resources() -> Any:
@@ -45,7 +49,9 @@ def data_uri(path: Path) -> str:
     """The file as a ``data:`` URI (base64)."""
     kind = MEDIA_TYPES.get(path.suffix.lower())
     if kind is None:
-        raise ValueError(f"{path.name}: cannot embed a {path.suffix} file ({', '.join(MEDIA_TYPES)})")
+        raise ValueError(
+            f"{path.name}: cannot embed a {path.suffix} file ({', '.join(MEDIA_TYPES)})"
+        )
     return f"data:{kind};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
@@ -143,7 +149,9 @@ class Page:
         if caption:
             self.text(caption, "caption")
 
-    def table(self, headers: Sequence[str], rows: Sequence[Sequence[Any]], caption: str = "") -> None:
+    def table(
+        self, headers: Sequence[str], rows: Sequence[Sequence[Any]], caption: str = ""
+    ) -> None:
         """A table: sortable DataTable when long (:data:`LONG_TABLE_ROWS`), else plain HTML."""
         if len(rows) >= LONG_TABLE_ROWS:
             self.bokeh(data_table(headers, rows))

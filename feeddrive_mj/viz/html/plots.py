@@ -32,7 +32,9 @@ LEGEND_INSIDE = 3
 TOOLS = "pan,box_zoom,wheel_zoom,reset,save"
 
 
-def decimate(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+def decimate(
+    x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS
+) -> tuple[np.ndarray, np.ndarray]:
     """Thin a curve for display: per bucket its first, smallest, largest and last sample.
 
     Returns the curve itself when it has at most ``max_points`` points; otherwise at most
@@ -73,7 +75,7 @@ class Series:
 
 
 def engine_series(engine: str, x: np.ndarray, y: np.ndarray, label: str | None = None) -> Series:
-    """A curve of one engine in its page style (:data:`~feeddrive_mj.viz.style.HTML_ENGINE_STYLE`)."""
+    """A curve of one engine in its page style (``HTML_ENGINE_STYLE`` of viz/style.py)."""
     name, color, width, alpha = HTML_ENGINE_STYLE.get(
         engine, (engine, HTML_SERIES_COLORS[-1], 1.5, 1.0)
     )

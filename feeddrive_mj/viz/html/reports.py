@@ -30,7 +30,9 @@ Panels = Sequence[tuple[str, str]]
 Programs = Sequence[tuple[str, float, Mapping[str, Response]]]
 
 
-def _window(resp: Response, name: str, window: str, T: float, after_span: float) -> tuple[np.ndarray, np.ndarray]:
+def _window(
+    resp: Response, name: str, window: str, T: float, after_span: float
+) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(resp.time)
     y = np.asarray(resp.signals[name])
     if window == "motion":
@@ -57,8 +59,11 @@ def paper_figure(panels: Panels, programs: Programs, after_span: float) -> Any:
                 first = first or resp
                 x, y = _window(resp, signal, window, T, after_span)
                 style = engine_series(e, x, y)
-                series.append(Series(f"{label}: {style.label}", x, y, series_color(k),
-                                     style.width, style.alpha))
+                series.append(
+                    Series(
+                        f"{label}: {style.label}", x, y, series_color(k), style.width, style.alpha
+                    )
+                )
         if first is None:
             continue
         t_label = signal_label(first, "t")
@@ -67,8 +72,15 @@ def paper_figure(panels: Panels, programs: Programs, after_span: float) -> Any:
             t_label = f"t - T [{first.units.time}]"
         if window == "after-envelope":
             y_label = f"|{signal} - {signal}_eq(s_end)| [{first.unit(signal)}]"
-        figs.append(xy_figure(series, title=f"{signal}, {window}", x_label=t_label,
-                              y_label=y_label, y_log=window == "after-envelope"))
+        figs.append(
+            xy_figure(
+                series,
+                title=f"{signal}, {window}",
+                x_label=t_label,
+                y_label=y_label,
+                y_log=window == "after-envelope",
+            )
+        )
     return grid(figs, 1 if len(figs) == 1 else 2)
 
 
@@ -112,11 +124,23 @@ def ranking_figure(doc: Mapping[str, Any]) -> Any:
         scores = [by_name[n]["engines"][engine]["score"] for n in names]
         style = engine_series(engine, np.zeros(0), np.zeros(0))
         src = ColumnDataSource({"x": scores, "y": labels, "engine": [style.label] * len(names)})
-        renderers.append(fig.scatter("x", "y", source=src, size=8 - 3 * k, color=style.color,
-                                     alpha=max(style.alpha, 0.6), legend_label=style.label))
-    fig.add_tools(HoverTool(renderers=renderers,
-                            tooltips=[("program", "@y"), ("engine", "@engine"),
-                                      ("score", "@x{0.[000]e+0}")]))
+        renderers.append(
+            fig.scatter(
+                "x",
+                "y",
+                source=src,
+                size=8 - 3 * k,
+                color=style.color,
+                alpha=max(style.alpha, 0.6),
+                legend_label=style.label,
+            )
+        )
+    fig.add_tools(
+        HoverTool(
+            renderers=renderers,
+            tooltips=[("program", "@y"), ("engine", "@engine"), ("score", "@x{0.[000]e+0}")],
+        )
+    )
     fig.legend.click_policy = "hide"
     fig.legend.location = "bottom_right"
     fig.yaxis.major_label_text_font_size = "7pt"
@@ -126,12 +150,18 @@ def ranking_figure(doc: Mapping[str, Any]) -> Any:
 def write_design_page(folder: str | Path, doc: Mapping[str, Any]) -> Path:
     """``report.html`` beside design.md: the report, the ranking, the figures embedded."""
     folder = Path(folder)
-    page = markdown_page((folder / "design.md").read_text(encoding="utf-8"), folder,
-                         provenance=doc.get("provenance", {}))
+    page = markdown_page(
+        (folder / "design.md").read_text(encoding="utf-8"),
+        folder,
+        provenance=doc.get("provenance", {}),
+    )
     page.heading("Ranking")
-    page.bokeh(ranking_figure(doc), "The counterpart of figures/ranking.png: every candidate's "
-               "score on each engine (log axis; the best at the top). Hover for the values, "
-               "zoom with the box or the wheel.")
+    page.bokeh(
+        ranking_figure(doc),
+        "The counterpart of figures/ranking.png: every candidate's "
+        "score on each engine (log axis; the best at the top). Hover for the values, "
+        "zoom with the box or the wheel.",
+    )
     figures = sorted((folder / "figures").glob("*.png")) if (folder / "figures").is_dir() else []
     if figures:
         page.heading("Figures")

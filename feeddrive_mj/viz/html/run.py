@@ -116,13 +116,19 @@ def _agreement_table(page: Page, summary: Mapping[str, Any]) -> None:
     for pair, by_signal in agreement.items():
         for signal, doc in by_signal.items():
             peak = doc.get("peak_error", {})
-            rows.append([pair, signal, doc.get("nrmse"), *(peak.get(w) for w in ("motion", "after_stop_10", "after_stop"))])
+            rows.append(
+                [
+                    pair,
+                    signal,
+                    doc.get("nrmse"),
+                    *(peak.get(w) for w in ("motion", "after_stop_10", "after_stop")),
+                ]
+            )
     page.heading("Agreement between the engines")
     page.table(
         ["pair", "signal", "NRMSE", "peak error, motion", "just after the stop", "after the stop"],
         rows,
-        "NRMSE over the whole run and the relative error of each window's peak "
-        "(docs/metrics.md).",
+        "NRMSE over the whole run and the relative error of each window's peak (docs/metrics.md).",
     )
 
 

@@ -56,25 +56,37 @@ def one_axis_figures(data: Columns, axis: str, engines: Sequence[str]) -> list[A
             y = [data[metric][i] for i in rows]
             if not numeric or not rows:
                 continue
-            base = engine_series(e, np.asarray(x, float), np.asarray(
-                [np.nan if v is None else v for v in y], float))
+            base = engine_series(
+                e, np.asarray(x, float), np.asarray([np.nan if v is None else v for v in y], float)
+            )
             fit = fit_power_law(x, y)
             label = base.label
             if fit is not None:
                 xs, _ = usable(x, y)
                 g = np.geomspace(xs.min(), xs.max(), FIT_POINTS)
                 label = f"{base.label}: p = {fit['exponent']:.3g}"
-                series.append(Series(f"{label} (fit)", g, fit["prefactor"] * g ** fit["exponent"],
-                                     base.color, 1.0, base.alpha, "dashed"))
+                series.append(
+                    Series(
+                        f"{label} (fit)",
+                        g,
+                        fit["prefactor"] * g ** fit["exponent"],
+                        base.color,
+                        1.0,
+                        base.alpha,
+                        "dashed",
+                    )
+                )
             series.append(Series(label, base.x, base.y, base.color, base.width, base.alpha, "none"))
-        figs.append(xy_figure(
-            series,
-            title=metric,
-            x_label=axis,
-            y_label=metric,
-            x_log=numeric and spans_decades(data[axis]),
-            y_log=_positive_log(data[metric]),
-        ))
+        figs.append(
+            xy_figure(
+                series,
+                title=metric,
+                x_label=axis,
+                y_label=metric,
+                x_log=numeric and spans_decades(data[axis]),
+                y_log=_positive_log(data[metric]),
+            )
+        )
     return figs
 
 
@@ -89,21 +101,28 @@ def two_axis_figures(data: Columns, axes: Sequence[str], engine: str) -> list[An
     figs = []
     for metric in metrics():
         z = np.array([np.nan if data[metric][i] is None else data[metric][i] for i in rows], float)
-        src = ColumnDataSource({"x": [data[kx][i] for i in rows], "y": [data[ky][i] for i in rows],
-                                "z": z})
+        src = ColumnDataSource(
+            {"x": [data[kx][i] for i in rows], "y": [data[ky][i] for i in rows], "z": z}
+        )
         finite = z[np.isfinite(z)]
         lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         log = finite.size > 0 and lo > 0 and spans_decades(list(finite))
         cmap = (log_cmap if log else linear_cmap)("z", "Viridis256", lo, hi)
-        fig = figure(title=f"{metric}: {engine}", height=HTML_PLOT_HEIGHT,
-                     sizing_mode="stretch_width", tools="pan,box_zoom,wheel_zoom,reset,save",
-                     x_axis_label=kx, y_axis_label=ky,
-                     x_axis_type="log" if spans_decades(data[kx]) else "linear",
-                     y_axis_type="log" if spans_decades(data[ky]) else "linear")
+        fig = figure(
+            title=f"{metric}: {engine}",
+            height=HTML_PLOT_HEIGHT,
+            sizing_mode="stretch_width",
+            tools="pan,box_zoom,wheel_zoom,reset,save",
+            x_axis_label=kx,
+            y_axis_label=ky,
+            x_axis_type="log" if spans_decades(data[kx]) else "linear",
+            y_axis_type="log" if spans_decades(data[ky]) else "linear",
+        )
         r = fig.scatter("x", "y", source=src, size=9, color=cmap)
         fig.add_layout(ColorBar(color_mapper=cmap["transform"], width=8), "right")
-        fig.add_tools(HoverTool(renderers=[r], tooltips=[(kx, "@x"), (ky, "@y"),
-                                                         (metric, "@z{0.[000]e+0}")]))
+        fig.add_tools(
+            HoverTool(renderers=[r], tooltips=[(kx, "@x"), (ky, "@y"), (metric, "@z{0.[000]e+0}")])
+        )
         figs.append(fig)
     return figs
 
@@ -112,33 +131,42 @@ def sweep_page(data: Columns, axes: Sequence[str], engines: Sequence[str], folde
     """The page of a sweep folder (see the module docstring)."""
     n_runs = len(set(data.get("run_id", [])))
     page = Page(f"Sweep {folder.name}", provenance())
-    page.text(f"{n_runs} runs over {', '.join(axes)} on {', '.join(engines)}; "
-              f"{len(data['engine'])} rows in results.csv.")
+    page.text(
+        f"{n_runs} runs over {', '.join(axes)} on {', '.join(engines)}; "
+        f"{len(data['engine'])} rows in results.csv."
+    )
     numeric = len(axes) == 1 and not any(isinstance(v, str) for v in data[axes[0]])
     if numeric:
         page.heading("Metrics against the axis")
-        page.bokeh(grid(one_axis_figures(data, axes[0], engines), 3),
-                   "The counterpart of sweep.png: each metric against the axis, the engines "
-                   "overlaid, the fitted power law y = C x^p dashed with its exponent in the "
-                   "legend; log axes where the values span a decade or more.")
+        page.bokeh(
+            grid(one_axis_figures(data, axes[0], engines), 3),
+            "The counterpart of sweep.png: each metric against the axis, the engines "
+            "overlaid, the fitted power law y = C x^p dashed with its exponent in the "
+            "legend; log axes where the values span a decade or more.",
+        )
     elif len(axes) == 2:
         for e in engines:
             if _rows(data, e):
                 page.heading(f"Metrics over the two axes: {e}")
-                page.bokeh(grid(two_axis_figures(data, axes, e), 3),
-                           f"The counterpart of the 2-axis sweep figure of {e}: each run a "
-                           "point coloured by the metric (log colour scale where it spans "
-                           "decades).")
+                page.bokeh(
+                    grid(two_axis_figures(data, axes, e), 3),
+                    f"The counterpart of the 2-axis sweep figure of {e}: each run a "
+                    "point coloured by the metric (log colour scale where it spans "
+                    "decades).",
+                )
     page.heading("Results")
     headers = list(data)
     rows = [[data[h][i] for h in headers] for i in range(len(data[headers[0]]))]
-    page.bokeh(data_table(headers, rows),
-               "Every row of results.csv (one per run and engine); click a header to sort.")
+    page.bokeh(
+        data_table(headers, rows),
+        "Every row of results.csv (one per run and engine); click a header to sort.",
+    )
     return page
 
 
-def write_sweep_page(data: Columns, axes: Sequence[str], engines: Sequence[str],
-                     folder: str | Path) -> Path:
+def write_sweep_page(
+    data: Columns, axes: Sequence[str], engines: Sequence[str], folder: str | Path
+) -> Path:
     """Write ``folder/report.html``; returns its path."""
     folder = Path(folder)
     return sweep_page(data, axes, engines, folder).write(folder / "report.html")

@@ -114,7 +114,9 @@ class Poses:
         self._ghost = joint_values(ghost, self.time, 1.0) if ghost is not None else None
 
     @staticmethod
-    def _at(values: dict[str, np.ndarray], time: np.ndarray, t: float, x: float) -> dict[str, float]:
+    def _at(
+        values: dict[str, np.ndarray], time: np.ndarray, t: float, x: float
+    ) -> dict[str, float]:
         out = {}
         for name, v in values.items():
             q = float(np.interp(t, time, v))

@@ -81,16 +81,16 @@ def check_host(host: str) -> str:
 def check_port(port: int) -> int:
     """A TCP port, 0 for the first free one from 8080."""
     if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
-        raise ScenarioError(f"port: must be an integer 0 .. 65535 (0: the first free), got {port!r}")
+        raise ScenarioError(
+            f"port: must be an integer 0 .. 65535 (0: the first free), got {port!r}"
+        )
     return port
 
 
 class ReplayControls:
     """The "Replay" window (a Studio viewer plugin, run on the viewer thread)."""
 
-    def __init__(
-        self, state: ReplayState, t_stop: float, speed0: float, length: float
-    ) -> None:
+    def __init__(self, state: ReplayState, t_stop: float, speed0: float, length: float) -> None:
         self.state = state
         self.t_stop = t_stop
         self.speed0 = speed0  # the speed slider spans SPEED_RANGE times this
@@ -111,7 +111,7 @@ class ReplayControls:
         cam.elevation = CAMERA_ELEVATION_DEG
         self._framed = True
 
-    def build(self, viewer: Any) -> None:  # long: one ImGui window, widget after widget
+    def build(self, viewer: Any) -> None:
         """Draw the window and apply what the user changed."""
         from mujoco.studio.dear_imgui import dear_imgui as imgui
 
@@ -250,4 +250,3 @@ def _pose(data: Any, addresses: dict[str, int], values: dict[str, float] | None)
         return
     for name, adr in addresses.items():
         data.qpos[adr] = values[name]
-
