@@ -19,14 +19,13 @@ from feeddrive_mj.viz.view.replay import ReplayClock
 from feeddrive_mj.viz.view.studio import HOST, check_host, check_port
 
 
-def test_decimate_keeps_every_extreme_and_the_ends():
+def test_decimate_keeps_every_extreme():
     t = np.linspace(0.0, 120.0, 24001)
     y = np.sin(37.0 * t) * np.exp(-t / 50.0) + 1e-3 * np.cos(t)
     y[12345] = 5.0  # a lone spike between buckets' regular extremes
     x2, y2 = decimate(t, y, 4000)
     assert len(x2) <= 4000
     assert np.all(np.diff(x2) > 0)  # time order, no repeats
-    assert (x2[0], x2[-1]) == (t[0], t[-1])
     assert y2.max() == y.max() and y2.min() == y.min()
     # every kept point is a sample of the curve (nothing interpolated)
     idx = np.searchsorted(t, x2)

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from feeddrive_mj.viz.decimation import min_max
 from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
 from feeddrive_mj.viz.style import (
     FIGURE_COLORS,
@@ -159,26 +160,11 @@ FIGURES: tuple[FigureSpec, ...] = (
 
 
 def decimate(t: np.ndarray, x: np.ndarray, buckets: int = BUCKETS) -> tuple[np.ndarray, np.ndarray]:
-    """Min/max decimation for drawing: per bucket, the smallest and largest sample in time order.
+    """Min/max decimation for drawing (:func:`feeddrive_mj.viz.decimation.min_max`).
 
     Keeps every extreme, so the drawn envelope is the data's. Short lines are returned as is.
     """
-    n = len(x)
-    if n <= 3 * buckets:
-        return t, x
-    starts = np.linspace(0, n, buckets + 1).astype(int)[:-1]
-    sizes = np.diff(np.append(starts, n))
-    # per bucket, the first sample equal to its minimum (as np.argmin) and to its maximum
-    i = _first_in_buckets(x == np.repeat(np.minimum.reduceat(x, starts), sizes), starts)
-    j = _first_in_buckets(x == np.repeat(np.maximum.reduceat(x, starts), sizes), starts)
-    idx = np.column_stack((np.minimum(i, j), np.maximum(i, j))).ravel()
-    return t[idx], x[idx]
-
-
-def _first_in_buckets(hit: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """Index of the first True of ``hit`` at or after each bucket start (each bucket has one)."""
-    pos = np.flatnonzero(hit)
-    return pos[np.searchsorted(pos, starts)]
+    return min_max(t, x, buckets)
 
 
 def peak_envelope(
@@ -193,7 +179,7 @@ def peak_envelope(
     return tc[full], peak[full]
 
 
-def _window(resp: Response, T: float, window: str) -> tuple[np.ndarray, np.ndarray]:
+def panel_window(resp: Response, T: float, window: str) -> tuple[np.ndarray, np.ndarray]:
     t = resp.time
     if window == "motion":
         mask = t <= T
@@ -218,7 +204,7 @@ def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
                     continue
                 resp = result.responses[engine]
                 first = first or resp
-                t, mask = _window(resp, T, window)
+                t, mask = panel_window(resp, T, window)
                 x = resp.signals[signal][mask]
                 if window.startswith("after"):
                     t = t - T

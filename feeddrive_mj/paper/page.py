@@ -1,8 +1,10 @@
 """``report.html`` of ``feeddrive reproduce``: report.md with the paper figures interactive.
 
-Hands the runs each paper figure draws (:data:`feeddrive_mj.paper.figures.FIGURES`: panels,
-programs and their presets) to :func:`feeddrive_mj.viz.html.reports.write_reproduce_page` as
-plain data; the page is described there and in docs/browser.md.
+Each paper figure (:data:`feeddrive_mj.paper.figures.FIGURES`) is handed to
+:func:`feeddrive_mj.viz.html.reports.write_reproduce_page` as the data its PNG draws, cut by the
+same rules: each panel's window (:func:`~feeddrive_mj.paper.figures.panel_window`), the time
+since the stop after it, and the "after-envelope" panels' peak envelope of
+``|x - x_eq(s_end)|`` (:func:`~feeddrive_mj.paper.figures.peak_envelope`) on a log axis.
 """
 
 from __future__ import annotations
@@ -11,24 +13,57 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from feeddrive_mj.paper import figures as paper_figures
 from feeddrive_mj.runs.result import RunResult
-from feeddrive_mj.viz.html.reports import write_reproduce_page
+from feeddrive_mj.viz.html.reports import Panel, write_reproduce_page
 from feeddrive_mj.viz.style import FIGURE_ENGINES
+
+
+def figure_panels(spec: paper_figures.FigureSpec, results: Mapping[str, RunResult]) -> list[Panel]:
+    """The panels of one paper figure as drawn data."""
+    drawn = [engine for engine, _, _ in FIGURE_ENGINES]
+    panels = []
+    for signal, window in spec.panels:
+        curves = []
+        unit = time_unit = ""
+        for k, prog in enumerate(spec.programs):
+            result = results[prog.preset]
+            T = result.scenario.motion.T
+            for engine in (e for e in drawn if e in result.responses):
+                resp = result.responses[engine]
+                unit, time_unit = resp.unit(signal), resp.units.time
+                t, mask = paper_figures.panel_window(resp, T, window)
+                x = np.asarray(resp.signals[signal])[mask]
+                if window.startswith("after"):
+                    t = t - T
+                if window == "after-envelope":
+                    t, x = paper_figures.peak_envelope(t, np.abs(x - resp.equilibrium_end[signal]))
+                curves.append((prog.label.replace("$", ""), k, engine, t, x))
+        envelope = window == "after-envelope"
+        panels.append(
+            Panel(
+                title=f"{signal}, {window}",
+                x_label=f"t - T [{time_unit}]"
+                if window.startswith("after")
+                else f"t [{time_unit}]",
+                y_label=f"peak |{signal} - eq(s_end)| [{unit}]"
+                if envelope
+                else f"{signal} [{unit}]",
+                y_log=envelope,
+                curves=curves,
+            )
+        )
+    return panels
 
 
 def write_report_page(
     out: Path, results: Mapping[str, RunResult], report: Mapping[str, Any]
 ) -> Path:
     """Write ``out/report.html`` beside ``out/report.md``; returns its path."""
-    drawn = [engine for engine, _, _ in FIGURE_ENGINES]
-    figures = {}
-    for spec in paper_figures.FIGURES:
-        programs = []
-        for prog in spec.programs:
-            r = results[prog.preset]
-            by_engine = {e: r.responses[e] for e in drawn if e in r.responses}
-            programs.append((prog.label.replace("$", ""), r.scenario.motion.T, by_engine))
-        figures[f"figures/{spec.name}.png"] = (spec.panels, programs)
+    figures = {
+        f"figures/{spec.name}.png": figure_panels(spec, results) for spec in paper_figures.FIGURES
+    }
     prov = {"parameters": report.get("parameters", {}), **report.get("provenance", {})}
-    return write_reproduce_page(out / "report.md", figures, paper_figures.AFTER_STOP_SPAN, prov)
+    return write_reproduce_page(out / "report.md", figures, prov)

@@ -21,6 +21,9 @@ from feeddrive_mj.runs.runner import resolve_scenario, run
 def read_run_folder(folder: str | Path) -> RunResult:
     """The run a folder holds (scenario.toml, summary.json and the engines' CSV files).
 
+    The responses are the CSV files' (bit for bit the run), their equilibria and solver facts
+    summary.json's.
+
     Raises
     ------
     ScenarioError
@@ -32,7 +35,8 @@ def read_run_folder(folder: str | Path) -> RunResult:
         if not (folder / name).is_file():
             raise ScenarioError(f"{folder}: not a run folder (no {name})")
     scenario = load_scenario(folder / "scenario.toml")
-    engines = list(json.loads((folder / "summary.json").read_text(encoding="utf-8"))["engines"])
+    summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    engines = list(summary["engines"])
     n_ref = sum(1 for e in engines if e.startswith("reference"))
     responses: dict[str, Response] = {}
     for engine in engines:
@@ -42,7 +46,12 @@ def read_run_folder(folder: str | Path) -> RunResult:
         path = folder / name
         if not path.is_file():
             raise ScenarioError(f"{folder}: no {name} for engine {engine} (summary.json names it)")
-        responses[engine] = Response.from_csv(path, engine, scenario.units)
+        resp = Response.from_csv(path, engine, scenario.units)
+        doc = summary["engines"][engine]  # the equilibria and solver facts are summary.json's
+        resp.equilibrium_start = dict(doc.get("equilibrium_start", {}))
+        resp.equilibrium_end = dict(doc.get("equilibrium_end", {}))
+        resp.info = dict(doc.get("info", {}))
+        responses[engine] = resp
     return RunResult(scenario, responses)
 
 

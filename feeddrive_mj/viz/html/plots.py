@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from feeddrive_mj.viz.decimation import min_max
 from feeddrive_mj.viz.style import (
     HTML_ENGINE_STYLE,
     HTML_PLOT_HEIGHT,
@@ -35,27 +36,11 @@ TOOLS = "pan,box_zoom,wheel_zoom,reset,save"
 def decimate(
     x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Thin a curve for display: per bucket its first, smallest, largest and last sample.
+    """Thin a curve for display to at most ``max_points`` points, every extreme kept.
 
-    Returns the curve itself when it has at most ``max_points`` points; otherwise at most
-    ``max_points`` points in time order, among them the global minimum and maximum of ``y``
-    and the first and last samples.
+    The min/max rule of the static figures (:func:`feeddrive_mj.viz.decimation.min_max`).
     """
-    x = np.asarray(x)
-    y = np.asarray(y)
-    n = len(y)
-    if n <= max_points:
-        return x, y
-    n_buckets = max(1, max_points // 4)
-    edges = np.linspace(0, n, n_buckets + 1).astype(np.int64)
-    keep = []
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        if b <= a:
-            continue
-        seg = y[a:b]
-        keep += [a, a + int(np.argmin(seg)), a + int(np.argmax(seg)), b - 1]
-    idx = np.unique(np.asarray(keep, dtype=np.int64))
-    return x[idx], y[idx]
+    return min_max(np.asarray(x), np.asarray(y), max(1, max_points // 2))
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@
 Both pages are the Markdown report itself (:mod:`.markdown`: its text, its tables, sortable
 when long, its figures) plus interactive counterparts of the figures:
 
-- the reproduce report: each paper figure's time histories (every panel's signal and window,
-  every program, both engines overlaid; an "after-envelope" panel on a log axis, as in the
-  PNG) in place of its PNG, and the videos of ``videos/`` embedded when they were made;
+- the reproduce report: each paper figure's curves (every panel, every program in its colour,
+  both engines overlaid; the data cut as the PNG cuts it, by :mod:`feeddrive_mj.paper.page`)
+  in place of its PNG, and the videos of ``videos/`` embedded when they were made;
 - the design report: the ranking (each candidate's score per engine on a log axis, best at
   the top) and every PNG of ``figures/`` embedded with its name.
 """
@@ -13,91 +13,62 @@ when long, its figures) plus interactive counterparts of the figures:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.results import Response
 from feeddrive_mj.viz.html.markdown import markdown_page, write_markdown_page
 from feeddrive_mj.viz.html.plots import Series, engine_series, grid, series_color, xy_figure
-from feeddrive_mj.viz.html.run import signal_label
 from feeddrive_mj.viz.style import HTML_PLOT_HEIGHT, HTML_TABLE_ROW_HEIGHT
 
-#: One paper figure as plain data: its panels ``(signal, window)`` and its programs
-#: ``(legend label, stop time T, {engine: Response})``; windows as in paper/figures.py.
-Panels = Sequence[tuple[str, str]]
-Programs = Sequence[tuple[str, float, Mapping[str, Response]]]
+
+@dataclass(frozen=True)
+class Panel:
+    """One panel of a paper figure, as drawn data: axis labels, log y, and its curves.
+
+    ``curves`` are ``(program label, program index, engine, x, y)``: the colour is the
+    program's, the width and opacity the engine's.
+    """
+
+    title: str
+    x_label: str
+    y_label: str
+    y_log: bool
+    curves: Sequence[tuple[str, int, str, np.ndarray, np.ndarray]]
 
 
-def _window(
-    resp: Response, name: str, window: str, T: float, after_span: float
-) -> tuple[np.ndarray, np.ndarray]:
-    t = np.asarray(resp.time)
-    y = np.asarray(resp.signals[name])
-    if window == "motion":
-        keep = t <= T
-        return t[keep], y[keep]
-    if window in ("after", "after-envelope"):
-        keep = (t >= T) & (t <= T + after_span)
-        tt, yy = t[keep] - T, y[keep]
-        if window == "after-envelope":
-            eq = resp.equilibrium_end.get(name, 0.0)
-            yy = np.abs(yy - eq)
-        return tt, yy
-    return t, y
-
-
-def paper_figure(panels: Panels, programs: Programs, after_span: float) -> Any:
+def paper_figure(panels: Sequence[Panel]) -> Any:
     """The interactive counterpart of one paper figure (see the module docstring)."""
     figs = []
-    for signal, window in panels:
+    for p in panels:
         series = []
-        first = None
-        for k, (label, T, by_engine) in enumerate(programs):
-            for e, resp in by_engine.items():
-                first = first or resp
-                x, y = _window(resp, signal, window, T, after_span)
-                style = engine_series(e, x, y)
-                series.append(
-                    Series(
-                        f"{label}: {style.label}", x, y, series_color(k), style.width, style.alpha
-                    )
-                )
-        if first is None:
-            continue
-        t_label = signal_label(first, "t")
-        y_label = signal_label(first, signal)
-        if window in ("after", "after-envelope"):
-            t_label = f"t - T [{first.units.time}]"
-        if window == "after-envelope":
-            y_label = f"|{signal} - {signal}_eq(s_end)| [{first.unit(signal)}]"
-        figs.append(
-            xy_figure(
-                series,
-                title=f"{signal}, {window}",
-                x_label=t_label,
-                y_label=y_label,
-                y_log=window == "after-envelope",
+        for label, k, engine, x, y in p.curves:
+            style = engine_series(engine, x, y)
+            series.append(
+                Series(f"{label}: {style.label}", x, y, series_color(k), style.width, style.alpha)
             )
+        figs.append(
+            xy_figure(series, title=p.title, x_label=p.x_label, y_label=p.y_label, y_log=p.y_log)
         )
     return grid(figs, 1 if len(figs) == 1 else 2)
 
 
 def write_reproduce_page(
     report_md: str | Path,
-    figures: Mapping[str, tuple[Panels, Programs]],
-    after_span: float,
+    figures: Mapping[str, Sequence[Panel]],
     provenance: Mapping[str, Any],
 ) -> Path:
     """``report.html`` beside the reproduce report.
 
-    ``figures`` maps each figure's path in report.md (``figures/fig05.png``) to its panels and
-    programs; the videos under ``videos/`` beside the report are embedded.
+    ``figures`` maps each figure's path in report.md (``figures/fig05.png``) to its panels;
+    the videos under ``videos/`` beside the report are embedded.
     """
     md = Path(report_md)
-    interactive = {src: paper_figure(p, progs, after_span) for src, (p, progs) in figures.items()}
-    videos = sorted((md.parent / "videos").glob("*.mp4")) if (md.parent / "videos").is_dir() else []
+    interactive = {src: paper_figure(panels) for src, panels in figures.items()}
+    folder = md.parent / "videos"
+    videos = sorted(folder.glob("*.mp4")) if folder.is_dir() else []
     return write_markdown_page(md, interactive=interactive, provenance=provenance, videos=videos)
 
 

@@ -13,10 +13,18 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.results import Response
 from feeddrive_mj.viz.html.page import Page
-from feeddrive_mj.viz.html.plots import MAX_POINTS, engine_order, grid, time_histories
+from feeddrive_mj.viz.html.plots import (
+    MAX_POINTS,
+    decimate,
+    engine_order,
+    grid,
+    time_histories,
+)
 from feeddrive_mj.viz.style import PLOT_SIGNALS
 
 #: Signals of the agreement table, in column order.
@@ -31,14 +39,13 @@ def signal_label(response: Response, name: str) -> str:
 
 
 def decimation_note(n_samples: int, max_points: int = MAX_POINTS) -> str:
-    """The page's sentence on what it shows of the samples."""
-    if n_samples <= max_points:
+    """The page's sentence on what it shows of the samples (:func:`.plots.decimate`)."""
+    if len(decimate(np.zeros(n_samples), np.zeros(n_samples), max_points)[0]) == n_samples:
         return f"Every curve shows all {n_samples} samples of the run."
     return (
         f"Display only: each curve of {n_samples} samples is thinned to at most {max_points} "
-        "points (per bucket its first, smallest, largest and last sample, so every peak is "
-        "kept) and drawn in single precision; the CSV files hold every sample at full "
-        "precision."
+        "points (per bucket its smallest and largest sample, so every peak is kept) and "
+        "drawn in single precision; the CSV files hold every sample at full precision."
     )
 
 
