@@ -92,7 +92,7 @@ def modes_page(data: ModesData, folder: Path) -> Page:
     page.bokeh(
         _frequency_map(data),
         "The counterpart of modes.png: each mode's undamped natural frequency against the "
-        "table's position, the engines overlaid (log frequency axis). Zoom, pan, hover for "
+        "table's position, the engines overlaid. Zoom, pan, hover for "
         "values, click a legend entry to hide it.",
     )
     page.heading("Receptance")

@@ -27,6 +27,8 @@ from feeddrive_mj.viz.style import (
 #: 6 signals x 3 engines at full length would put 2.3 MB of data on a run page; thinned, the
 #: page stays well under its 5 MB budget).
 MAX_POINTS = 4000
+#: A plot is tall enough for its legend: this many pixels per entry (and 60 for the axes).
+LEGEND_ROW_PX = 21
 #: A legend of more entries than this is drawn beside the plot.
 LEGEND_INSIDE = 3
 #: Tools of every figure.
@@ -86,6 +88,7 @@ def xy_figure(
     markers: bool = False,
     vlines: Sequence[float] = (),
     max_points: int = MAX_POINTS,
+    height: int | None = None,
 ) -> Any:
     """A Bokeh figure of the series, hover showing x and y.
 
@@ -100,7 +103,7 @@ def xy_figure(
         kw["x_range"] = x_range
     fig = figure(
         title=title,
-        height=HTML_PLOT_HEIGHT,
+        height=height or max(HTML_PLOT_HEIGHT, LEGEND_ROW_PX * len(series) + 60),
         sizing_mode="stretch_width",
         tools=TOOLS,
         active_scroll="wheel_zoom",
