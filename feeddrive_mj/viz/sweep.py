@@ -12,7 +12,7 @@ The input is the table as columns (``pyarrow.Table.to_pydict()``), rows with sta
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,7 +24,6 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 
 from feeddrive_mj.analysis.powerlaw import fit_power_law, spans_decades, usable  # noqa: E402
-from feeddrive_mj.analysis.rows import peak_columns  # noqa: E402
 from feeddrive_mj.viz.plots import provenance_metadata, save_figure  # noqa: E402
 from feeddrive_mj.viz.style import (  # noqa: E402
     SWEEP_CMAP,
@@ -33,25 +32,13 @@ from feeddrive_mj.viz.style import (  # noqa: E402
     SWEEP_FIT_LINE,
     SWEEP_PANEL_SIZE,
 )
+from feeddrive_mj.viz.sweep_rows import Columns, figure_metrics, ok_rows  # noqa: E402
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-Columns = Mapping[str, Sequence[Any]]
-
-
-def figure_metrics() -> list[str]:
-    """The metrics drawn: every peak column and ``f_P_max``."""
-    return [*peak_columns(), "f_P_max"]
-
-
-def _ok(data: Columns, engine: str) -> list[int]:
-    return [
-        i
-        for i, (e, s) in enumerate(zip(data["engine"], data["status"], strict=True))
-        if e == engine and s == "ok"
-    ]
+_ok = ok_rows
 
 
 def _panels(n: int) -> tuple[Figure, np.ndarray]:

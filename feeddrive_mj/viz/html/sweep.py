@@ -8,35 +8,21 @@ or more, as in the PNG; two axes, each metric as coloured points over the two ax
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from feeddrive_mj.analysis.powerlaw import fit_power_law, spans_decades, usable
-from feeddrive_mj.analysis.rows import peak_columns
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.viz.html.page import Page, data_table
 from feeddrive_mj.viz.html.plots import Series, engine_order, engine_series, grid, xy_figure
 from feeddrive_mj.viz.style import HTML_PLOT_HEIGHT
+from feeddrive_mj.viz.sweep_rows import Columns, figure_metrics, ok_rows
 
-Columns = Mapping[str, Sequence[Any]]
 #: Points in a fitted power law's drawn line.
 FIT_POINTS = 50
-
-
-def metrics() -> list[str]:
-    """The metrics drawn (those of sweep.png): every peak column and ``f_P_max``."""
-    return [*peak_columns(), "f_P_max"]
-
-
-def _rows(data: Columns, engine: str) -> list[int]:
-    return [
-        i
-        for i, (e, s) in enumerate(zip(data["engine"], data["status"], strict=True))
-        if e == engine and s == "ok"
-    ]
 
 
 def _positive_log(values: Sequence[Any]) -> bool:
@@ -48,10 +34,10 @@ def one_axis_figures(data: Columns, axis: str, engines: Sequence[str]) -> list[A
     """Each metric against ``axis``, the engines overlaid with their power-law fits."""
     figs = []
     numeric = not any(isinstance(v, str) for v in data[axis])
-    for metric in metrics():
+    for metric in figure_metrics():
         series = []
         for e in engine_order(list(engines)):
-            rows = _rows(data, e)
+            rows = ok_rows(data, e)
             x = [data[axis][i] for i in rows]
             y = [data[metric][i] for i in rows]
             if not numeric or not rows:
@@ -97,9 +83,9 @@ def two_axis_figures(data: Columns, axes: Sequence[str], engine: str) -> list[An
     from bokeh.transform import linear_cmap, log_cmap
 
     kx, ky = axes
-    rows = _rows(data, engine)
+    rows = ok_rows(data, engine)
     figs = []
-    for metric in metrics():
+    for metric in figure_metrics():
         z = np.array([np.nan if data[metric][i] is None else data[metric][i] for i in rows], float)
         src = ColumnDataSource(
             {"x": [data[kx][i] for i in rows], "y": [data[ky][i] for i in rows], "z": z}
@@ -146,7 +132,7 @@ def sweep_page(data: Columns, axes: Sequence[str], engines: Sequence[str], folde
         )
     elif len(axes) == 2:
         for e in engines:
-            if _rows(data, e):
+            if ok_rows(data, e):
                 page.heading(f"Metrics over the two axes: {e}")
                 page.bokeh(
                     grid(two_axis_figures(data, axes, e), 3),
