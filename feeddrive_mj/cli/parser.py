@@ -94,7 +94,7 @@ def _run(sub) -> None:
     p.add_argument(
         "--replace", action="store_true", help="replace the folder of an earlier run whole"
     )
-    p.add_argument("--no-plot", action="store_true", help="skip response.png")
+    p.add_argument("--no-plot", action="store_true", help="skip response.png and report.html")
     p.add_argument(
         "--mujoco-path",
         choices=engines.MUJOCO_PATHS,

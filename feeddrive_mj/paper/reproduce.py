@@ -83,13 +83,13 @@ def progress_printer(
 
 
 class _WriteRun:
-    """Task: a run's CSVs, summary.json and scenario.toml (no per-run PNG)."""
+    """Task: a run's CSVs, summary.json, scenario.toml and report.html (no per-run PNG)."""
 
     def __init__(self, result: RunResult, out: Path):
         self.result, self.out = result, out
 
     def __call__(self) -> list[str]:
-        return sorted(self.result.write(self.out, plot=False, replace=True))
+        return sorted(self.result.write(self.out, plot=False, replace=True, page=True))
 
 
 class _DrawFigure:

@@ -33,6 +33,7 @@ RUN_FILES = (
     "summary.json",
     "scenario.toml",
     "response.png",
+    "report.html",
     ".*.part*",
 )
 #: Room left in a file name for the temporary prefix and suffix (NAME_MAX is 255 bytes).

@@ -61,14 +61,19 @@ class RunResult:
         return summarize(self.scenario, self.responses)
 
     def write(
-        self, out_dir: str | Path, plot: bool = True, replace: bool = False
+        self,
+        out_dir: str | Path,
+        plot: bool = True,
+        replace: bool = False,
+        page: bool | None = None,
     ) -> dict[str, Path]:
         """Write the CSV files, summary.json, scenario.toml, response.png and report.html.
 
         The folder is built under a temporary sibling name and renamed into place when it is
         complete (:func:`feeddrive_mj.runs.output.staged_folder`), so it holds one run's files
         or is absent. A folder that is not empty is refused, or with ``replace=True`` replaced
-        whole if it is an earlier run's.
+        whole if it is an earlier run's. ``plot=False`` leaves out response.png and, unless
+        ``page=True``, report.html (``page=False`` leaves out the page alone).
 
         Returns
         -------
@@ -88,9 +93,9 @@ class RunResult:
             atomic_write_text(tmp / "summary.json", json.dumps(summary, indent=2) + "\n")
             if plot:
                 save_response_figure(self.responses, self.scenario, tmp / "response.png")
-            write_run_page(
-                tmp, self.scenario, self.responses, summary, "response.png" if plot else None
-            )
+            if plot if page is None else page:
+                figure = "response.png" if plot else None
+                write_run_page(tmp, self.scenario, self.responses, summary, figure)
             written = sorted(p.name for p in tmp.iterdir())
         return {name: target / name for name in written}
 
