@@ -13,8 +13,8 @@ deflections times X, and the reference run as a translucent green ghost), posed 
 process at the replay time of :class:`~feeddrive_mj.viz.view.replay.ReplayClock` and streamed
 at :data:`FRAME_RATE`. A Dear ImGui window ("Replay", drawn by :class:`ReplayControls` in this
 process and shown in the browser) has play/pause, the time slider, the playback speed, the
-magnification X and the ghost switch. The camera is Studio's own (drag to turn, scroll to
-zoom).
+magnification X and the ghost switch. The camera starts on the machine (:meth:`ReplayControls.
+frame`), then is Studio's own (drag and scroll).
 
 It binds 127.0.0.1 only (:func:`check_host` refuses any other address with one line), on the
 first free port from 8080 unless ``port`` is given, prints the address and opens a browser
