@@ -18,12 +18,11 @@ import numpy as np
 from feeddrive_mj.paper import figures as paper_figures
 from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.viz.html.reports import Panel, write_reproduce_page
-from feeddrive_mj.viz.style import FIGURE_ENGINES
+from feeddrive_mj.viz.style import drawn_engines
 
 
 def figure_panels(spec: paper_figures.FigureSpec, results: Mapping[str, RunResult]) -> list[Panel]:
     """The panels of one paper figure as drawn data."""
-    drawn = [engine for engine, _, _ in FIGURE_ENGINES]
     panels = []
     for signal, window in spec.panels:
         curves = []
@@ -31,7 +30,7 @@ def figure_panels(spec: paper_figures.FigureSpec, results: Mapping[str, RunResul
         for k, prog in enumerate(spec.programs):
             result = results[prog.preset]
             T = result.scenario.motion.T
-            for engine in (e for e in drawn if e in result.responses):
+            for engine in drawn_engines(result.responses):
                 resp = result.responses[engine]
                 unit, time_unit = resp.unit(signal), resp.units.time
                 t, mask = paper_figures.panel_window(resp, T, window)

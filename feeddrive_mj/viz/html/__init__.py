@@ -6,5 +6,5 @@ from ``file://`` without a network. :mod:`.page` builds the page, :mod:`.plots` 
 :mod:`.markdown` turns a report's Markdown into the page's text and sortable tables, and one
 module per kind of output folder writes its page: :mod:`.run`, :mod:`.modes`, :mod:`.sweep`,
 :mod:`.reports` (the ``feeddrive reproduce`` and ``feeddrive design`` reports). Imports no
-matplotlib and no MuJoCo.
+matplotlib (an import-linter contract).
 """

@@ -21,6 +21,9 @@ from feeddrive_mj.viz.style import (
     HTML_PLOT_HEIGHT,
     HTML_SERIES_COLORS,
     HTML_STOP_LINE,
+    drawing_order,
+    engine_label,
+    engine_style_key,
 )
 
 #: A displayed curve keeps at most this many points (a 120-time-unit run has 24 001 samples:
@@ -63,17 +66,15 @@ class Series:
 
 def engine_series(engine: str, x: np.ndarray, y: np.ndarray, label: str | None = None) -> Series:
     """A curve of one engine in its page style (``HTML_ENGINE_STYLE`` of viz/style.py)."""
-    name, color, width, alpha = HTML_ENGINE_STYLE.get(
-        engine, (engine, HTML_SERIES_COLORS[-1], 1.5, 1.0)
+    color, width, alpha = HTML_ENGINE_STYLE.get(
+        engine_style_key(engine) or "", (HTML_SERIES_COLORS[-1], 1.5, 1.0)
     )
-    return Series(label or name, x, y, color, width, alpha)
+    return Series(label or engine_label(engine), x, y, color, width, alpha)
 
 
 def engine_order(engines: Sequence[str]) -> list[str]:
     """The engines in drawing order: the styled ones bottom to top, then the rest."""
-    return [e for e in HTML_ENGINE_STYLE if e in engines] + [
-        e for e in engines if e not in HTML_ENGINE_STYLE
-    ]
+    return drawing_order(engines, HTML_ENGINE_STYLE)
 
 
 def xy_figure(
