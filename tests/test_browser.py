@@ -252,7 +252,7 @@ def test_design_page(browser, tmp_path):
 
     settings = Settings(bases=("cycloidal", "constant-acceleration", "polynomial-7"),
                         shapers=("ZV",), robustness=False)  # fmt: skip
-    written = design("cycloidal-v0.01", tmp_path, settings=settings, jobs=1, progress=False)
+    written = design("cycloidal-v0.01", tmp_path, settings=settings, workers=1, progress=False)
     page = _check_page(browser, written["report.html"], min_figures=1)
     assert page.locator("img").count() >= 1  # the figures/ PNGs, embedded
     page.close()
