@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
 from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
@@ -40,6 +41,7 @@ from feeddrive_mj.design.robustness import (
     textbook_summary,
 )
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike
@@ -103,8 +105,11 @@ def run_design(
         Wall times of the batches [s] (kept out of ``doc``, whose content is deterministic).
     """
     settings = settings or Settings()
+    if settings.optimize_band and not optimize:  # it would change the numerics, silently
+        raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = engine_registry.resolve(resolve_scenario(scenario))
+    refuse_servo(sc, "feeddrive design")
     engines = tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
     bar = _Progress(progress)

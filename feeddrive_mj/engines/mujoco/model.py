@@ -45,6 +45,11 @@ DRAWN_TENDONS = ("spring_support_left", "spring_support_right", "spring_support_
 #: The sites the physics reads: the thrust's transmission (``nut``, ``screw_ref``) and the
 #: cutting force's point of application (read by the control callback).
 PHYSICS_SITES = ("nut", "screw_ref", "cutting_point")
+#: The servo model's physics site besides those: the screw-nut spring's end on the drive.
+SERVO_SITES = ("drive_nut",)
+
+#: The servo model's joints (``models/servo.xml``): the machine's, then the drive coordinate.
+SERVO_JOINTS = (*JOINTS, "u")
 
 #: Visual constants: fractions of L (base, supports, cross-section) or of l (table).
 _BASE_HALF_WIDTH = 0.07  # bed and table half width [L]
@@ -87,17 +92,20 @@ def models_dir() -> Path:
     return path
 
 
-def model_path(scene: bool = False) -> Path:
-    """Path of ``models/feeddrive.xml`` (or ``models/scene.xml`` with ``scene=True``)."""
-    path = models_dir() / ("scene.xml" if scene else "feeddrive.xml")
+def model_path(scene: bool = False, servo: bool = False) -> Path:
+    """Path of ``models/feeddrive.xml`` (``models/scene.xml`` with ``scene=True``,
+    ``models/servo.xml`` with ``servo=True``)."""
+    name = "servo.xml" if servo else "scene.xml" if scene else "feeddrive.xml"
+    path = models_dir() / name
     if not path.is_file():
         raise ModelFileError(f"{path}: MuJoCo model not found")
     return path
 
 
-def load_spec(scene: bool = False) -> mujoco.MjSpec:
-    """The checked-in model as an ``MjSpec`` (the paper's machine), machine or scene."""
-    return mujoco.MjSpec.from_file(str(model_path(scene)))
+def load_spec(scene: bool = False, servo: bool = False) -> mujoco.MjSpec:
+    """The checked-in model as an ``MjSpec`` (the paper's machine), machine or scene, or the
+    machine with the servo drive of ``models/servo.xml``."""
+    return mujoco.MjSpec.from_file(str(model_path(scene, servo)))
 
 
 def build_model(
@@ -124,7 +132,8 @@ def build_model(
 
 def strip_to_physics(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     """Delete the elements that do not act: geoms, the drawing tendons, sensors, cameras,
-    lights, materials and every site but :data:`PHYSICS_SITES`.
+    lights, materials and every site but :data:`PHYSICS_SITES` (and the servo model's
+    :data:`SERVO_SITES`).
 
     Geoms have no mass and no contacts, the drawing tendons no stiffness, damping or limit, so
     the dynamics are unchanged; MuJoCo no longer computes their positions and sensor values at
@@ -137,7 +146,7 @@ def strip_to_physics(spec: mujoco.MjSpec) -> mujoco.MjSpec:
         *(spec.tendon(name) for name in DRAWN_TENDONS),
         *spec.cameras,
         *spec.lights,
-        *(site for site in spec.sites if site.name not in PHYSICS_SITES),
+        *(site for site in spec.sites if site.name not in (*PHYSICS_SITES, *SERVO_SITES)),
         *spec.materials,
     ]:
         spec.delete(element)
@@ -346,7 +355,7 @@ def apply_machine(spec: mujoco.MjSpec, machine: Machine) -> mujoco.MjSpec:
     spec.find_default("attachment").site.size = other["attachment_site_size"]
     home = spec.key("home")
     qpos = np.zeros(len(JOINTS))
-    qpos[_joint_order(spec).index("s")] = other["home_s"]
+    qpos[joint_order(spec).index("s")] = other["home_s"]
     home.qpos = qpos
     if spec.geom("floor") is not None:
         spec.stat.center = other["stat_center"]
@@ -354,6 +363,6 @@ def apply_machine(spec: mujoco.MjSpec, machine: Machine) -> mujoco.MjSpec:
     return spec
 
 
-def _joint_order(spec: mujoco.MjSpec) -> list[str]:
+def joint_order(spec: mujoco.MjSpec) -> list[str]:
     """Joint names in qpos order (all joints are 1-dof and in body order; checked by a test)."""
     return [j.name for j in spec.joints]
