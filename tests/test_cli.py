@@ -155,10 +155,11 @@ def test_interrupted_run_leaves_no_complete_looking_file(tmp_path: Path) -> None
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.slow
 def test_signal_inside_mujoco_leaves_nothing(tmp_path: Path, sig: int) -> None:
-    """The signal arrives once MuJoCo runs (its progress line says so): exit 130, no folder."""
+    """The signal arrives once MuJoCo runs (its progress line says so): exit 130, no folder.
+    MuJoCo alone: it starts at once, and the 2000-time-unit window keeps it running."""
     out = tmp_path / "run"
     path = write_scenario(tmp_path, "t_end = 60.0\n", "t_end = 2000.0\n")
-    proc = interruptible("run", str(path), "--out", str(out))
+    proc = interruptible("run", str(path), "--engines", "mujoco", "--out", str(out))
     assert proc.stderr is not None
     for line in proc.stderr:  # ends if the process does
         if "| mujoco: started" in line:

@@ -67,7 +67,12 @@ def _assert_identical(a: dict, b: dict) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in PRESETS if n not in SERVO_PRESETS])
 def test_every_preset_bit_identical(name: str) -> None:
-    sc = engines.resolve(preset(name))  # a shaper given by mode: both paths run one program
+    # the whole move and 5 time units after it (the hold and the free vibration run on both
+    # paths; the rest of the preset's window adds nothing to check); a shaper given by mode
+    # resolved: both paths run one program
+    T = engines.resolve(preset(name)).program().duration
+    t_end = min(preset(name).simulation.t_end, T + 5.0)
+    sc = engines.resolve(preset(name).replace(simulation={"t_end": t_end}))
     py = stepping.simulate(sc, path="python")
     nat = stepping.simulate(sc, path="native")
     assert (py["info"]["mujoco_path"], nat["info"]["mujoco_path"]) == ("python", "native")

@@ -100,10 +100,23 @@ def test_random_states_on_every_piece(variant: str, fixes: frozenset) -> None:
         assert same_bits(nb.state_matrix(0.6), py.state_matrix(0.6))
 
 
+#: Time observed after the move in the every-preset runs: the hold piece and the free vibration
+#: are integrated on both paths, the long decay of the presets' windows adds nothing to check.
+AFTER_MOVE = 5.0
+
+
+def _move_and_after(name: str):
+    """The preset (a shaper given by its mode resolved: one program for both paths), observed
+    for its whole move and AFTER_MOVE time units after it."""
+    T = engines.resolve(preset(name)).program().duration
+    t_end = min(preset(name).simulation.t_end, T + AFTER_MOVE)
+    return engines.resolve(preset(name).replace(simulation={"t_end": t_end}))
+
+
 def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     """One preset and variant on both paths: whether everything matches bit for bit."""
     name, variant = item
-    sc = engines.resolve(preset(name))  # a shaper given by its mode: one program for both
+    sc = _move_and_after(name)
     a = reference.simulate(sc, variant, compiled=True)
     b = reference.simulate(sc, variant, compiled=False)
     bad = [k for k in SIGNALS if not same_bits(a["signals"][k], b["signals"][k])]

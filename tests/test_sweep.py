@@ -77,7 +77,7 @@ def test_dask_cluster_rows_equal_local_processes_bit_for_bit(tmp_path: Path) -> 
     both = ["sweep", str(write(tmp_path, MUJOCO, "mj.toml")), "--no-progress", "--no-figures"]
     assert main([*both, "--out", str(tmp_path / "mj-local"), "--workers", "2"]) == 0
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as cluster:
         assert all(w.nthreads == 1 for w in cluster.workers.values())
         address = ["--scheduler", cluster.scheduler_address]

@@ -237,7 +237,9 @@ def open_executor(
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                # any free port: the scheduler's HTTP server starts even without a dashboard,
+                # and its default port (8787) is taken by any other cluster on the machine
+                dashboard_address=":0",
                 silence_logs=logging.CRITICAL,  # a Ctrl-C prints one line, not the workers'
             ) as cluster,
             Client(cluster) as client,
