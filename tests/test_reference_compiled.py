@@ -23,7 +23,7 @@ from feeddrive_reference.integration import ReferenceModel, hold_segments, progr
 
 from feeddrive_mj import engines
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS, preset
 from feeddrive_mj.runs.executor import map_ordered
 
 #: The fix sets of scripts/errata_attribution.py: none, each alone, all but each, all.
@@ -129,7 +129,9 @@ def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
 
 @pytest.mark.slow
 def test_every_preset_run_is_bit_identical() -> None:
-    items = [(name, v) for name in PRESETS for v in reference.VARIANTS]
+    # a servo drive runs on the corrected equations only
+    items = [(name, v) for name in PRESETS for v in reference.VARIANTS
+             if name not in SERVO_PRESETS or v == "corrected"]  # fmt: skip
     for name, variant, ok, bad in map_ordered(_run_both, items, 2):
         assert ok, f"{name} {variant}: info rhs/nfev differ between the paths"
         assert not bad, f"{name} {variant}: signals differ between the paths: {bad}"
