@@ -28,9 +28,10 @@ from feeddrive_mj import engines
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.engines.mujoco import callback, native, statics, stepping
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine
-from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion import AccelerationSeries, MotionProgram
+from feeddrive_mj.runs.scenarios import preset
 
 if os.environ.get(native.ENV) == "python":
     pytest.skip(f"{native.ENV}=python: the native path is not under test", allow_module_level=True)
@@ -68,11 +69,10 @@ def _assert_identical(a: dict, b: dict) -> None:
 @pytest.mark.parametrize("name", [n for n in PRESETS if n not in SERVO_PRESETS])
 def test_every_preset_bit_identical(name: str) -> None:
     # the whole move and 5 time units after it (the hold and the free vibration run on both
-    # paths; the rest of the preset's window adds nothing to check); a shaper given by mode
-    # resolved: both paths run one program
-    T = engines.resolve(preset(name)).program().duration
-    t_end = min(preset(name).simulation.t_end, T + 5.0)
-    sc = engines.resolve(preset(name).replace(simulation={"t_end": t_end}))
+    # paths; the rest of the preset's window adds nothing to check); a shaper given by mode is
+    # resolved when it loads: both paths run one program
+    sc = preset(name)
+    sc = sc.replace(simulation={"t_end": min(sc.simulation.t_end, sc.program().duration + 5.0)})
     py = stepping.simulate(sc, path="python")
     nat = stepping.simulate(sc, path="native")
     assert (py["info"]["mujoco_path"], nat["info"]["mujoco_path"]) == ("python", "native")
@@ -268,7 +268,6 @@ def test_native_divergence_is_the_same_one_line_error() -> None:
 
 
 def test_path_choice_and_bad_values(monkeypatch) -> None:
-    from feeddrive_mj import engines
 
     assert (engines.MUJOCO_PATH_ENV, engines.MUJOCO_PATHS) == (native.ENV, native.CHOICES)
     monkeypatch.setenv(native.ENV, "python")

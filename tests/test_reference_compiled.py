@@ -21,10 +21,10 @@ import pytest
 from feeddrive_reference import compiled
 from feeddrive_reference.integration import ReferenceModel, hold_segments, program_segments
 
-from feeddrive_mj import engines
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS
 from feeddrive_mj.runs.executor import map_ordered
+from feeddrive_mj.runs.scenarios import preset
 
 #: The fix sets of scripts/errata_attribution.py: none, each alone, all but each, all.
 FIX_SETS = (
@@ -106,11 +106,11 @@ AFTER_MOVE = 5.0
 
 
 def _move_and_after(name: str):
-    """The preset (a shaper given by its mode resolved: one program for both paths), observed
-    for its whole move and AFTER_MOVE time units after it."""
-    T = engines.resolve(preset(name)).program().duration
-    t_end = min(preset(name).simulation.t_end, T + AFTER_MOVE)
-    return engines.resolve(preset(name).replace(simulation={"t_end": t_end}))
+    """The preset (a shaper given by its mode resolved when it loads: one program for both
+    paths), observed for its whole move and AFTER_MOVE time units after it."""
+    sc = preset(name)
+    t_end = min(sc.simulation.t_end, sc.program().duration + AFTER_MOVE)
+    return sc.replace(simulation={"t_end": t_end})
 
 
 def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:

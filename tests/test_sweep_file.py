@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.inputs.presets import PRESETS, preset
+from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.inputs.sweep import load_sweep, scenario_id, sweep_from_dict
+from feeddrive_mj.runs.scenarios import preset
 from tests.cli_helpers import feeddrive
 
 HERE = Path(__file__).resolve().parent

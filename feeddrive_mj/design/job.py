@@ -108,7 +108,7 @@ def run_design(
     if settings.optimize_band and not optimize:  # it would change the numerics, silently
         raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
-    sc = engine_registry.resolve(resolve_scenario(scenario))
+    sc = resolve_scenario(scenario)
     refuse_servo(sc, "feeddrive design")
     engines = tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]

@@ -3,6 +3,7 @@
 ``feeddrive reproduce [--out DIR]`` calls :func:`reproduce`. It writes::
 
     DIR/report.md, DIR/report.json     the report (docs/reproduce.md)
+    DIR/report.html                    the report with interactive figures (docs/browser.md)
     DIR/figures/figNN.png, .svg        the counterparts of the paper's Figures 5-14
     DIR/figures/modes.png, .svg        natural frequencies against the table's position
     DIR/runs/<preset>/                 each run's CSVs, summary.json and scenario.toml
@@ -39,6 +40,7 @@ from feeddrive_mj.paper.experiments import (
     preset_of,
     sensitivity_scenarios,
 )
+from feeddrive_mj.paper.page import write_report_page
 from feeddrive_mj.paper.report import (
     README_BEGIN,
     README_END,
@@ -82,13 +84,13 @@ def progress_printer(
 
 
 class _WriteRun:
-    """Task: a run's CSVs, summary.json and scenario.toml (no per-run PNG)."""
+    """Task: a run's CSVs, summary.json, scenario.toml and report.html (no per-run PNG)."""
 
     def __init__(self, result: RunResult, out: Path):
         self.result, self.out = result, out
 
     def __call__(self) -> list[str]:
-        return sorted(self.result.write(self.out, plot=False, replace=True))
+        return sorted(self.result.write(self.out, plot=False, replace=True, page=True))
 
 
 class _DrawFigure:
@@ -377,6 +379,8 @@ def _reproduce_into(
             render_video(result, out / "videos" / f"{name}.mp4")
             clock.say(f"video {name}")
         clock.phase("videos")
+    write_report_page(out, results, report)
+    clock.phase("page")
 
     timing = clock.timing(workers)
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")
