@@ -23,7 +23,7 @@ def engine_run(request):
 
 def test_registry_names_match_the_reference_variants() -> None:
     assert engines.REFERENCE_VARIANTS == tuple(feeddrive_reference.VARIANTS)
-    assert set(engines.REGISTRY) == {"mujoco"} | {
+    assert set(engines.REGISTRY) == {"mujoco", "pinocchio"} | {
         f"reference:{v}" for v in feeddrive_reference.VARIANTS
     }
 

@@ -38,6 +38,23 @@ def _mujoco() -> Engine:
     return MujocoEngine()
 
 
+#: What a user without the optional extra is told (one line).
+PINOCCHIO_MISSING = (
+    "engine: 'pinocchio' needs the optional extra: pip install -e '.[pinocchio]' "
+    "(or pip install 'feeddrive-mj[pinocchio]')"
+)
+
+
+def _pinocchio() -> Engine:
+    try:
+        from feeddrive_mj.engines.pinocchio import PinocchioEngine
+    except ImportError as exc:
+        if exc.name != "pinocchio":
+            raise
+        raise ScenarioError(PINOCCHIO_MISSING) from None
+    return PinocchioEngine()
+
+
 def _reference(variant: str) -> Callable[[], Engine]:
     def make() -> Engine:
         from feeddrive_mj.engines.reference import ReferenceEngine
@@ -50,6 +67,7 @@ def _reference(variant: str) -> Callable[[], Engine]:
 #: Engine name -> factory (each loads its engine's modules on first use).
 REGISTRY: dict[str, Callable[[], Engine]] = {
     "mujoco": _mujoco,
+    "pinocchio": _pinocchio,
     **{f"reference:{v}": _reference(v) for v in REFERENCE_VARIANTS},
 }
 

@@ -27,18 +27,19 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from feeddrive_mj.contract import SIGNALS, EngineOutput
+from feeddrive_mj.engines.pinocchio import model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
-from feeddrive_mj.engines.pinocchio.model import build
 from feeddrive_mj.engines.pinocchio.statics import HeldMachine
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.inputs.timescales import load_deflection
 
 #: Integration method of ``solve_ivp``.
 METHOD = "DOP853"
-#: Default relative tolerance; ``atol = RTOL * scales``. Measured (docs/pinocchio.md): the
-#: run's own error (against a run at 1e-13) is below 2e-9 NRMSE on every contract signal of the
-#: presets, far below the 1e-6 the engines must agree to, at a third of the cost of 1e-13.
-RTOL = 1e-11
+#: Default relative tolerance, ``atol = rtol * scales``; a scenario's ``simulation.rtol`` (the
+#: tolerance of the adaptive engines) replaces it. The reference's default (3e-13): the signed
+#: normal load N barely moves (docs/metrics.md, "Signals with a small denominator"), so its
+#: NRMSE needs the table's h1 to ~1e-10 of its motion. Measured (docs/pinocchio.md): the run's
+#: own error against rtol = 3e-14 is <= 1.5e-7 NRMSE on N and smaller on every other signal.
+RTOL = 3e-13
 
 
 class PinocchioSimulationError(RuntimeError):
@@ -48,13 +49,16 @@ class PinocchioSimulationError(RuntimeError):
 def scales(scenario: Scenario, dyn: Dynamics) -> np.ndarray:
     """Characteristic magnitude of each state component (Pinocchio's ``q``, then ``v``).
 
-    Deflections: the load deflection estimate of :func:`feeddrive_mj.inputs.timescales.load_deflection`
-    (lengths; over L for the angles); ``s``: L; rates: those times the machine's frequency
-    bound, ``v`` of ``s``: the program's peak speed (or the deflection rate, if larger).
+    Deflections ``x_c = F_c / (k1 + k2 + k3)`` from the largest load
+    ``F_c = M (g + a_peak) + m g + |f_cx| + |f_cy|`` (lengths; ``x_c / L`` for the angles);
+    ``s``: L; rates: those times the machine's frequency bound, except ``s'``: the program's
+    peak speed (or the deflection rate, if larger). From the scenario alone, so any unit
+    system fits.
     """
-    mc = scenario.machine
+    mc, cut = scenario.machine, scenario.cutting
     prog = scenario.program_scales()
-    x_c, _, _ = load_deflection(mc, prog, scenario.cutting)
+    f_c = mc.M * (mc.g + prog.a_peak) + mc.m * mc.g + abs(cut.f_cx) + abs(cut.f_cy)
+    x_c = f_c / (mc.k1 + mc.k2 + mc.k3)
     omega = mc.natural_frequency_bound()
     i = dyn.i
     q = np.empty(dyn.nv)
@@ -173,15 +177,17 @@ def simulate(scenario: Scenario, rtol: float | None = None) -> EngineOutput:
     scenario : Scenario
         The run.
     rtol : float, optional
-        DOP853's relative tolerance [-]; default :data:`RTOL`.
+        DOP853's relative tolerance [-]; default ``scenario.simulation.rtol``, else
+        :data:`RTOL`.
 
     Raises
     ------
     PinocchioSimulationError
         Solver failure or a non-finite state (one line naming the scenario and time).
     """
-    rtol = RTOL if rtol is None else float(rtol)
-    parsed = build(scenario.machine)
+    if rtol is None:
+        rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else RTOL
+    parsed = model.build(scenario.machine)
     dyn = Dynamics(scenario, parsed)
     held = HeldMachine(scenario, dyn)
     program = scenario.program()
@@ -216,4 +222,3 @@ def simulate(scenario: Scenario, rtol: float | None = None) -> EngineOutput:
             "equilibrium_residual_end": res_end,
         },
     }
-

@@ -25,8 +25,8 @@ import numpy as np
 
 from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
+from feeddrive_mj.engines.pinocchio import model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
-from feeddrive_mj.engines.pinocchio.model import build
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: The free coordinates with the table held (all joints but ``s``), in state order; the last
@@ -55,7 +55,9 @@ class HeldMachine:
 
     def __init__(self, scenario: Scenario, dynamics: Dynamics | None = None) -> None:
         self.scenario = scenario
-        self.dyn = dynamics if dynamics is not None else Dynamics(scenario, build(scenario.machine))
+        self.dyn = (
+            dynamics if dynamics is not None else Dynamics(scenario, model.build(scenario.machine))
+        )
         i = self.dyn.i
         self.nv = self.dyn.nv
         self.i_s = i["s"]
