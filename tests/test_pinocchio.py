@@ -23,7 +23,7 @@ from feeddrive_mj.analysis.metrics import nrmse  # noqa: E402
 from feeddrive_mj.contract import SIGNALS  # noqa: E402
 from feeddrive_mj.engines.mujoco import callback  # noqa: E402
 from feeddrive_mj.engines.mujoco.engine import ScenarioEngine  # noqa: E402
-from feeddrive_mj.engines.pinocchio import PinocchioEngine  # noqa: E402
+from feeddrive_mj.engines.pinocchio import RTOL, PinocchioEngine  # noqa: E402
 from feeddrive_mj.engines.pinocchio import model as pm  # noqa: E402
 from feeddrive_mj.engines.pinocchio import simulate as ps  # noqa: E402
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics  # noqa: E402
@@ -252,7 +252,7 @@ def test_run_tracks_the_program_from_its_equilibrium(short_pinocchio) -> None:
     # Newton stops at rounding: |qdd| ~ eps * k x / m ~ 1e-16 * 1e-6
     assert info["equilibrium_residual_start"] <= 1e-17
     assert info["equilibrium_residual_end"] <= 1e-17
-    assert info["rtol"] == ps.RTOL and info["pinocchio_version"] == pin.__version__
+    assert info["rtol"] == RTOL and info["pinocchio_version"] == pin.__version__
 
 
 def test_three_way_agreement_on_a_short_run(short_pinocchio, short_runs) -> None:

@@ -46,13 +46,14 @@ PINOCCHIO_MISSING = (
 
 
 def _pinocchio() -> Engine:
+    from feeddrive_mj.engines.pinocchio import PinocchioEngine
+
     try:
-        from feeddrive_mj.engines.pinocchio import PinocchioEngine
+        return PinocchioEngine()
     except ImportError as exc:
         if exc.name != "pinocchio":
             raise
         raise ScenarioError(PINOCCHIO_MISSING) from None
-    return PinocchioEngine()
 
 
 def _reference(variant: str) -> Callable[[], Engine]:

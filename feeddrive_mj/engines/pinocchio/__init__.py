@@ -19,31 +19,49 @@ from collections.abc import Iterable
 from typing import Any
 
 from feeddrive_mj.contract import EngineOutput, LinearSystem
-from feeddrive_mj.engines.pinocchio import simulate as _simulate
-from feeddrive_mj.engines.pinocchio.statics import HeldMachine
 from feeddrive_mj.inputs.scenario import Scenario
+
+#: Integration method of ``scipy.integrate.solve_ivp``.
+METHOD = "DOP853"
+#: Default relative tolerance, ``atol = rtol * scales`` (:func:`.simulate.scales`); a scenario's
+#: ``simulation.rtol`` (the tolerance of the adaptive engines) replaces it. The reference's
+#: default (3e-13): the signed normal load N barely moves (docs/metrics.md, "Signals with a small
+#: denominator"), so its NRMSE needs the table's h1 to ~1e-10 of its motion. Measured
+#: (docs/pinocchio.md): against the corrected reference <= 1.1e-7 NRMSE on N on the presets,
+#: smaller on every other signal.
+RTOL = 3e-13
 
 
 class PinocchioEngine:
-    """Pinocchio's reading of the MJCF file as an engine of the registry."""
+    """Pinocchio's reading of the MJCF file as an engine of the registry.
+
+    This module imports no pinocchio (the cost estimate reads :data:`RTOL` without the extra);
+    making an engine does, and raises ``ImportError`` without it.
+    """
 
     name = "pinocchio"
 
+    def __init__(self) -> None:
+        from feeddrive_mj.engines.pinocchio import simulate, statics
+
+        self._simulate = simulate.simulate
+        self._held = statics.HeldMachine
+
     def simulate(self, scenario: Scenario) -> EngineOutput:
         """Run the scenario (the engine contract)."""
-        return _simulate.simulate(scenario)
+        return self._simulate(scenario)
 
     def static_equilibrium(self, scenario: Scenario, s: float) -> dict[str, float]:
         """Static equilibrium with the table held at ``s``, and ``residual``."""
-        held = HeldMachine(scenario)
+        held = self._held(scenario)
         q, residual = held.equilibrium(s)
         return {**held.values(q), "residual": residual}
 
     def linear_modes(self, scenario: Scenario, s: float) -> list[dict[str, Any]]:
         """Linear modes about the static equilibrium at ``s``, sorted by frequency."""
-        return HeldMachine(scenario).modes(s)
+        return self._held(scenario).modes(s)
 
     def linear_systems(self, scenario: Scenario, positions: Iterable[float]) -> list[LinearSystem]:
         """Pinocchio's linearization (A, B, C) about the static equilibrium at each position."""
-        held = HeldMachine(scenario)
+        held = self._held(scenario)
         return [held.system(float(s)) for s in positions]

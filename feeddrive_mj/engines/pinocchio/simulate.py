@@ -27,19 +27,10 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from feeddrive_mj.contract import SIGNALS, EngineOutput
-from feeddrive_mj.engines.pinocchio import model
+from feeddrive_mj.engines.pinocchio import METHOD, RTOL, model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
 from feeddrive_mj.engines.pinocchio.statics import HeldMachine
 from feeddrive_mj.inputs.scenario import Scenario
-
-#: Integration method of ``solve_ivp``.
-METHOD = "DOP853"
-#: Default relative tolerance, ``atol = rtol * scales``; a scenario's ``simulation.rtol`` (the
-#: tolerance of the adaptive engines) replaces it. The reference's default (3e-13): the signed
-#: normal load N barely moves (docs/metrics.md, "Signals with a small denominator"), so its
-#: NRMSE needs the table's h1 to ~1e-10 of its motion. Measured (docs/pinocchio.md): the run's
-#: own error against rtol = 3e-14 is <= 1.5e-7 NRMSE on N and smaller on every other signal.
-RTOL = 3e-13
 
 
 class PinocchioSimulationError(RuntimeError):
