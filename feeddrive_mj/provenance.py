@@ -41,6 +41,7 @@ _PACKAGES = (
     "matplotlib",
     "imageio",
     "imageio-ffmpeg",
+    "pin",  # Pinocchio, the optional third engine ("not installed" without the extra)
 )
 
 
