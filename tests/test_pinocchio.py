@@ -2,19 +2,25 @@
 MuJoCo's, the run and the modes against MuJoCo and the corrected reference, and a live check
 that the MJCF file's inertias reach both rigid-body engines.
 
-Skipped without the optional extra (``pip install -e '.[pinocchio]'``); CI installs it.
+Skipped without the optional extra (``pip install -e '.[pinocchio]'``), unless the environment
+variable FEEDDRIVE_REQUIRE_PINOCCHIO is set (CI sets it: there the extra is installed, and a
+failed import fails the tests).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-pin = pytest.importorskip("pinocchio", reason="the optional extra: pip install -e '.[pinocchio]'")
+if os.environ.get("FEEDDRIVE_REQUIRE_PINOCCHIO"):
+    import pinocchio as pin
+else:
+    pin = pytest.importorskip("pinocchio", reason="the extra: pip install -e '.[pinocchio]'")
 
 import mujoco  # noqa: E402
 

@@ -24,12 +24,12 @@ from feeddrive_mj.inputs.scenario import Scenario
 #: Integration method of ``scipy.integrate.solve_ivp``.
 METHOD = "DOP853"
 #: Default relative tolerance, ``atol = rtol * scales`` (:func:`.simulate.scales`); a scenario's
-#: ``simulation.rtol`` (the tolerance of the adaptive engines) replaces it. The reference's
-#: default (3e-13): the signed normal load N barely moves (docs/metrics.md, "Signals with a small
-#: denominator"), so its NRMSE needs the table's h1 to ~1e-10 of its motion. Measured
-#: (docs/pinocchio.md): against the corrected reference <= 1.1e-7 NRMSE on N on the presets,
-#: smaller on every other signal.
-RTOL = 3e-13
+#: ``simulation.rtol`` (the tolerance of the adaptive engines) replaces it. The signed normal load
+#: N barely moves (docs/metrics.md, "Signals with a small denominator"), so its NRMSE needs the
+#: table's h1 to ~1e-10 of its motion: at 3e-13 (the reference's default) Pinocchio leaves up
+#: to 7.9e-7 on N against MuJoCo (polynomial7-v0.01), at 1e-13 2.7e-7, for 17 % more
+#: right-hand sides (docs/pinocchio.md, "Tolerance").
+RTOL = 1e-13
 
 
 class PinocchioEngine:
