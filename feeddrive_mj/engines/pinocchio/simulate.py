@@ -73,7 +73,6 @@ def _piece_rhs(dyn: Dynamics, series: Any, mu_sgn: float) -> Callable[[float, An
     return rhs
 
 
-# long: the piece loop, its bookkeeping and the one-line failure in one place.
 def integrate(
     scenario: Scenario, dyn: Dynamics, y0: np.ndarray, times: np.ndarray, rtol: float
 ) -> tuple[np.ndarray, int, int]:
