@@ -1,5 +1,7 @@
 """One generic test per registered engine (as menagerie's model_test.py): the contract, the
-statics, the modes, and bit-identical reruns. A new engine gets these checks by registering."""
+statics, the modes, and bit-identical reruns. A new engine gets these checks by registering;
+an engine of an optional extra (Pinocchio) when the extra is installed (``engines.installed``,
+which CI makes every engine)."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from feeddrive_mj.inputs import preset
 SHORT = preset("cycloidal-v0.04").replace(simulation={"t_end": 30.0})
 
 
-@pytest.fixture(scope="module", params=list(engines.REGISTRY))
+@pytest.fixture(scope="module", params=engines.installed())
 def engine_run(request):
     engine = engines.get(request.param)
     return engine, engine.simulate(SHORT)

@@ -359,6 +359,7 @@ def test_missing_pinocchio_is_one_line_naming_the_extra(monkeypatch) -> None:
             monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "pinocchio", None)  # import pinocchio raises ImportError
     monkeypatch.setattr(engines, "_CACHE", {})
+    assert "pinocchio" not in engines.installed() and "mujoco" in engines.installed()
     with pytest.raises(ValueError, match=r"pip install -e '\.\[pinocchio\]'") as err:
         engines.get("pinocchio")
     assert "\n" not in str(err.value)

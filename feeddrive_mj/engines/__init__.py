@@ -283,10 +283,13 @@ def primary_reference(names: Iterable[str]) -> str | None:
 
 def comparison_pairs(names: Iterable[str]) -> list[tuple[str, str]]:
     """(engine, against) pairs to compare among ``names``: each simulator against each
-    reference, then each other reference against the judge."""
+    reference, each other simulator against the first (two rigid-body libraries reading one
+    MJCF file), then each other reference against the judge."""
     names = list(names)
     refs = references(names)
-    pairs = [(s, r) for s in simulators(names) for r in refs]
+    sims = simulators(names)
+    pairs = [(s, r) for s in sims for r in refs]
+    pairs += [(s, sims[0]) for s in sims[1:]]
     top = judge(names)
     pairs += [(r, top) for r in refs if top is not None and r != top]
     return pairs

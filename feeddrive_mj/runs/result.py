@@ -95,8 +95,9 @@ class RunResult:
         return summarize(self.scenario, self.responses, *self._compared())
 
     def agreement(self) -> Agreement:
-        """The engines' agreement: each simulator against each reference and each other
-        reference against the corrected one (NRMSE, peak errors), and the tracking error."""
+        """The engines' agreement: each simulator against each reference, each other simulator
+        against the first, each other reference against the corrected one (NRMSE, peak
+        errors), and the tracking error."""
         return agreement_of(self.scenario, self.responses, *self._compared())
 
     def write(
