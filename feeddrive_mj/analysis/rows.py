@@ -11,7 +11,8 @@ The peaks are those of summary.json (:func:`feeddrive_mj.analysis.metrics.peaks`
 - ``nrmse_<signal>_vs_<engine>``: on the row of engine X, the NRMSE of X against that engine
   for each comparison pair (X, engine) given (the registry's
   :func:`feeddrive_mj.engines.comparison_pairs`: each simulator against each reference and
-  against the first simulator, the other references against the corrected one), for the signals of :data:`NRMSE_SIGNALS`.
+  against the first simulator, the other references against the corrected one), for the
+  signals of :data:`NRMSE_SIGNALS`.
 
 A value that does not exist (a window with no sample, an NRMSE against a reference that does
 not move, a run that failed) is ``None``.
