@@ -67,6 +67,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         workers=args.workers,
         sensitivity=not args.no_sensitivity,
         publish=args.publish,
+        engines=args.engines,
     )
     print(f"report: {report}")
     return 0
@@ -82,6 +83,10 @@ def cmd_video(args: argparse.Namespace) -> int:
     options = dict(
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
+    if args.engines is not None and (args.compare or args.mode is not None or args.at is not None):
+        from feeddrive_mj.checks import ScenarioError
+
+        raise ScenarioError("engines: for the run video only (not with --compare or --mode)")
     if args.compare:
         check_options(args.out, **options)
         check_writable_parent(args.out)
@@ -91,7 +96,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    result = run(scenario, budget=args.budget, progress=True)
+    result = run(scenario, engines=args.engines, budget=args.budget, progress=True)
     facts = render_video(result, args.out, **options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "

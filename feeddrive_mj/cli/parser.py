@@ -88,16 +88,19 @@ def _engine_list(text: str) -> list[str]:
         raise argparse.ArgumentTypeError(str(exc).removeprefix("engines: ")) from None
 
 
-def _add_engine_args(p: argparse.ArgumentParser) -> None:
+def _add_engine_args(
+    p: argparse.ArgumentParser, default: str | None = None, note: str = ""
+) -> None:
     from feeddrive_mj import engines
 
     names = ", ".join([*engines.REGISTRY, *engines.ALIASES])
+    default = default or ",".join(engines.DEFAULT)
     p.add_argument(
         "--engines",
         type=_engine_list,
         default=None,
         metavar="E1,E2",
-        help=f"engines, separated by commas: {names} (default {','.join(engines.DEFAULT)})",
+        help=f"engines, separated by commas: {names} (default {default}){note}",
     )
 
 
@@ -148,6 +151,11 @@ def _reproduce(sub) -> None:
         action="store_true",
         help="skip the M / mu sensitivity runs of the claims (faster)",
     )
+    _add_engine_args(
+        p,
+        "mujoco,reference:corrected,reference:as-printed",
+        "; with reference:corrected and mujoco, on which the claims are judged",
+    )
 
 
 def _video(sub) -> None:
@@ -176,6 +184,10 @@ def _video(sub) -> None:
     p.add_argument(
         "--at", type=float, default=None, metavar="S", help="with --mode: the held table position"
     )
+    _add_engine_args(
+        p, note="; the first simulator poses the machine, a second one (else a reference) is the "
+        "ghost; not with --mode or --compare",
+    )  # fmt: skip
     _add_budget_arg(p)
 
 

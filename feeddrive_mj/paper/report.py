@@ -59,10 +59,10 @@ def scenario_table(result: RunResult) -> dict[str, Any]:
         "agreement": {},
     }
     sims = engine_registry.simulators(result.responses)
-    for sim in sims:
-        for ref in engine_registry.references(result.responses):
-            ag = agreement(result.responses[sim], result.responses[ref], sc)
-            entry["agreement"][f"{sim} vs {ref}"] = {s: ag[s] for s in REPORT_SIGNALS}
+    for sim, against in engine_registry.comparison_pairs(result.responses):
+        if sim in sims:  # each simulator against each reference and the first simulator
+            ag = agreement(result.responses[sim], result.responses[against], sc)
+            entry["agreement"][f"{sim} vs {against}"] = {s: ag[s] for s in REPORT_SIGNALS}
     if sims:
         entry["tracking_error"] = tracking_error(result.responses[sims[0]], sc)
     return entry

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.paper import claims as claims_mod
 from feeddrive_mj.paper import figures as paper_figures
@@ -267,6 +268,7 @@ def _runs_files_figures(
     out: Path,
     workers: int | None,
     clock: _Clock,
+    names: Sequence[str] = ENGINES,
 ) -> tuple[
     dict[str, RunResult], list[tuple[str, float, RunResult]], list[dict[str, Any]], dict[str, Any]
 ]:
@@ -275,10 +277,10 @@ def _runs_files_figures(
     Returns the paper runs by preset, the sensitivity runs ``(key, value, result)``, the
     figures' records (in :data:`paper_figures.FIGURES` order) and the frequency map's entry.
     """
-    with shared_pool(workers, len(scenarios) * len(ENGINES) + len(var)) as pool:
+    with shared_pool(workers, len(scenarios) * len(names) + len(var)) as pool:
         # One batch, MuJoCo (the longest runs) first, the short sensitivity runs last.
         paper_runs, var_results = run_groups(
-            [(scenarios, ENGINES), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
+            [(scenarios, list(names)), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
             pool,
             clock.on_done,
         )
@@ -300,12 +302,33 @@ def _runs_files_figures(
     return results, sens_runs, [drawn[spec.name] for spec in paper_figures.FIGURES], fmap
 
 
+def run_engines(engines: Sequence[str] | None) -> tuple[str, ...]:
+    """The engines of the job: :data:`ENGINES`, or the given ones (with the :data:`JUDGED`).
+
+    Raises
+    ------
+    ScenarioError
+        A judged engine left out (one line naming ``engines``).
+    """
+    if engines is None:
+        return ENGINES
+    names = tuple(engine_registry.select(engines))
+    missing = [e for e in JUDGED if e not in names]
+    if missing:
+        raise ScenarioError(
+            f"engines: reproduce judges the claims on {', '.join(JUDGED)}; add "
+            f"{', '.join(missing)} (got {', '.join(names)})"
+        )
+    return names
+
+
 def reproduce(
     out: str | Path = "out/reproduce",
     video: bool = False,
     workers: int | None = None,
     sensitivity: bool = True,
     publish: bool = False,
+    engines: Sequence[str] | None = None,
 ) -> Path:
     """Run the paper's presets, draw its figures, judge its claims and write the report.
 
@@ -322,12 +345,17 @@ def reproduce(
     publish : bool
         Copy the key figure to docs/figures/ and rewrite the README's claims block (the
         source tree's, :data:`provenance.REPO_ROOT`).
+    engines : sequence of str, optional
+        The engines every preset runs on (registry names); default :data:`ENGINES`. They must
+        include the :data:`JUDGED` engines (the claims are judged on them); any other
+        simulator (Pinocchio) adds its columns to the agreement tables.
 
     Returns
     -------
     Path
         ``out/report.md``.
     """
+    names = run_engines(engines)
     clock = _Clock()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -336,12 +364,14 @@ def reproduce(
     var = sensitivity_scenarios() if sensitivity else []
     # The engines (their modules, the reference's compiled kernels) are loaded here, before
     # the workers fork, so that every worker inherits them instead of loading them again.
-    for name in dict.fromkeys((*ENGINES, SENSITIVITY_ENGINE)):
+    for name in dict.fromkeys((*names, SENSITIVITY_ENGINE)):
         engine_registry.get(name)
     clock.phase("start")
-    results, sens_runs, figures, fmap = _runs_files_figures(scenarios, var, out, workers, clock)
+    results, sens_runs, figures, fmap = _runs_files_figures(
+        scenarios, var, out, workers, clock, names
+    )
 
-    modes = linear_modes(scenarios[0], engines=ENGINES)  # the presets share the machine
+    modes = linear_modes(scenarios[0], engines=names)  # the presets share the machine
     claim_list = claims_mod.judge_engines(results, modes)
     sens = sensitivity_study(sens_runs, claim_list) if sensitivity else None
     report = build_report(results, claim_list, modes, sens, figures, fmap)

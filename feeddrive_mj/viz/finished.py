@@ -96,3 +96,14 @@ def reference_response(run: FinishedRun) -> Response | None:
     known = [e for e in run.responses if e in engine_registry.REGISTRY]
     name = engine_registry.primary_reference(known)
     return None if name is None else run.responses[name]
+
+
+def ghost_response(run: FinishedRun) -> Response | None:
+    """The response drawn as the translucent ghost over the posed machine: a second simulator
+    if one ran (Pinocchio over MuJoCo: two readings of one MJCF file), else the reference
+    response (the corrected one if it was run), else None."""
+    known = [e for e in run.responses if e in engine_registry.REGISTRY]
+    sims = engine_registry.simulators(known)
+    if len(sims) > 1:
+        return run.responses[sims[1]]
+    return reference_response(run)

@@ -8,7 +8,8 @@ ghost, and a panel with the h1 traces.
 {'path': 'out/v004.mp4', 'frames': 361, 'fps': 30, 'magnification': 1000.0, ...}
 
 The video draws a run that is already finished and never runs an engine: it takes the
-responses (``"mujoco"`` poses the machine; a reference response, if present, the ghost) with
+responses (``"mujoco"`` poses the machine; a second simulator's response (Pinocchio), else a
+reference response, if present, the ghost: :func:`~feeddrive_mj.viz.finished.ghost_response`) with
 their scenario, or any object with ``.scenario`` and ``.responses``
 (:class:`~feeddrive_mj.viz.finished.FinishedRun`, e.g. a ``RunResult``). What a frame shows
 (docs/video.md):
@@ -35,8 +36,8 @@ from feeddrive_mj.provenance import provenance
 from feeddrive_mj.viz.finished import (
     FinishedRun,
     as_finished,
+    ghost_response,
     mujoco_response,
-    reference_response,
 )
 from feeddrive_mj.viz.style import (
     GHOST_ALPHA,
@@ -46,6 +47,7 @@ from feeddrive_mj.viz.style import (
     LABEL_TEXT_COLOR,
     MUJOCO_RGB,
     axis_label,
+    engine_label,
 )
 from feeddrive_mj.viz.video.backend import OffscreenRenderer
 from feeddrive_mj.viz.video.encode import VideoOptionError, VideoWriter, check_output_path
@@ -79,9 +81,9 @@ class VideoRenderer:
     Parameters
     ----------
     run : FinishedRun or mapping of Response
-        The run: its ``"mujoco"`` response poses the machine, its reference response (the
-        corrected variant if both were run), if any, the ghost. A mapping of responses by
-        engine name needs ``scenario``.
+        The run: its ``"mujoco"`` response poses the machine; a second simulator's response
+        (Pinocchio), else its reference response (the corrected variant if both were run), if
+        any, the ghost. A mapping of responses by engine name needs ``scenario``.
     size : (int, int) or "WxH"
         Frame width and height [px].
     scenario : Scenario, optional
@@ -130,7 +132,7 @@ class VideoRenderer:
                 "raise --speed or lower --fps"
             )
         self.times = np.arange(self.n_frames) * (self.speed / self.fps)
-        reference = reference_response(finished) if ghost else None
+        reference = ghost_response(finished) if ghost else None
         drawn = [mj] + ([reference] if reference is not None else [])
         self.magnify, self.max_magnified_rotation = magnification(drawn, sc.machine, magnify)
         w, h = self.size
@@ -271,13 +273,13 @@ def _format_factor(x: float) -> str:
 
 def _make_panel(vr: VideoRenderer, mj: Response, reference: Response | None) -> Panel:
     sc = vr.scenario
-    curves = [Curve("MuJoCo", mj.time, mj.signals["h1"], MUJOCO_RGB)]
-    legend = [("MuJoCo (solid)", MUJOCO_RGB, 1.0)]
+    solid = engine_label(mj.engine)
+    curves = [Curve(solid, mj.time, mj.signals["h1"], MUJOCO_RGB)]
+    legend = [(f"{solid} (solid)", MUJOCO_RGB, 1.0)]
     if reference is not None:
-        curves.append(
-            Curve("reference", reference.time, reference.signals["h1"], GHOST_RGB, dashed=True)
-        )
-        legend.append(("reference (ghost)", GHOST_RGB, GHOST_ALPHA))
+        ghost = engine_label(reference.engine)
+        curves.append(Curve(ghost, reference.time, reference.signals["h1"], GHOST_RGB, dashed=True))
+        legend.append((f"{ghost} (ghost)", GHOST_RGB, GHOST_ALPHA))
     legend.append(("undeformed guideway", GUIDEWAY_LINE_RGB, 1.0))
     lines = [
         sc.name,
