@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pytest
 
+from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, preset
@@ -108,6 +109,11 @@ UNLIKE = {
     "si-machine": loads_scenario(SI_MACHINE, name="si-machine"),
 }
 
+#: The third engine when its extra is installed (CI installs it): Pinocchio's reading of the MJCF
+#: file, held to the same thresholds against the corrected reference and against MuJoCo.
+THIRD = [e for e in engines.installed() if e == "pinocchio"]
+THREE_WAY = [(e, against) for e in THIRD for against in ("reference:corrected", "mujoco")]
+
 # Every preset but the programs beyond the paper (tests/test_program_agreement.py, at 1e-6).
 SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UNLIKE}
 
@@ -115,7 +121,7 @@ SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UN
 @pytest.fixture(scope="module")
 def results():
     """Every scenario on MuJoCo and the corrected reference, over two processes."""
-    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], workers=2)
+    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected", *THIRD], workers=2)
     return dict(zip(SCENARIOS, runs, strict=True))
 
 
@@ -179,3 +185,29 @@ def test_signals_are_finite_and_on_one_grid(results) -> None:
         for sig, x in res.mujoco.signals.items():
             assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
         assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)
+
+
+@pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
+@pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
+def test_three_way_agreement(results, name: str, pair: tuple[str, str]) -> None:
+    """Pinocchio against the corrected reference and against MuJoCo: every contract signal to
+    NRMSE_TOL, the h1 peaks to PEAK_H1_TOL, its own tracking to TRACK_TOL and its equilibria to
+    EQ_TOL, as MuJoCo against the reference (measured: <= 3.9e-7, N against MuJoCo on
+    off-centre-a-ne-b, MuJoCo's step error)."""
+    res = results[name]
+    engine, against = pair
+    agree = agreement(res.responses[engine], res.responses[against], res.scenario)
+    for sig in COMPARED:
+        err = agree[sig]["nrmse"]
+        assert err is not None and err <= NRMSE_TOL, f"{name}: {sig} {err}"
+    for window, err in agree["h1"]["peak_error"].items():
+        assert err <= PEAK_H1_TOL, f"{name}: peak h1 ({window}) differs by {err:.2e}"
+    track = tracking_error(res.responses[engine], res.scenario)["max_over_L"]
+    assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"
+    resp, other = res.responses[engine], res.responses[against]
+    scale = max(abs(v) for k, v in other.equilibrium_start.items() if k in ("h1", "h3"))
+    for which in ("equilibrium_start", "equilibrium_end"):
+        for key in ("h1", "h3", "h5"):
+            a, b = getattr(resp, which)[key], getattr(other, which)[key]
+            assert abs(a - b) <= EQ_TOL * scale, f"{name} {which} {key}: {a} vs {b}"

@@ -297,6 +297,66 @@ def test_statics_with_cutting_force_balance() -> None:
 
 
 # --------------------------------------------------------------------------------------------
+# The commands: the runner, the report's agreement, the video's ghost, design
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def three_engine_run():
+    import feeddrive_mj
+
+    return feeddrive_mj.run(SHORT, engines="reference,mujoco,pinocchio")
+
+
+def test_the_report_and_the_summary_gain_pinocchio_columns(three_engine_run) -> None:
+    from feeddrive_mj.paper.report import scenario_table
+
+    want = ["mujoco vs reference:corrected", "pinocchio vs reference:corrected"]
+    want.append("pinocchio vs mujoco")
+    assert list(scenario_table(three_engine_run)["agreement"]) == want
+    assert list(three_engine_run.summary()["agreement"]) == want
+    pair = three_engine_run.agreement().pair("pinocchio", "mujoco")
+    assert pair.worst_nrmse(list(SIGNALS)) <= NRMSE_TOL
+
+
+def test_reproduce_keeps_the_judged_engines() -> None:
+    from feeddrive_mj.paper.experiments import ENGINES
+    from feeddrive_mj.paper.reproduce import run_engines
+
+    assert run_engines(None) == ENGINES
+    names = run_engines("mujoco,reference,pinocchio")
+    assert names == ("mujoco", "reference:corrected", "pinocchio")
+    with pytest.raises(ValueError, match="engines: reproduce judges the claims on"):
+        run_engines("reference,pinocchio")
+
+
+def test_pinocchio_is_the_ghost_over_mujocos_machine(three_engine_run) -> None:
+    from feeddrive_mj.viz.finished import Finished, ghost_response, mujoco_response
+
+    responses = three_engine_run.responses
+    assert mujoco_response(three_engine_run).engine == "mujoco"
+    assert ghost_response(three_engine_run).engine == "pinocchio"
+    without = {k: v for k, v in responses.items() if k != "pinocchio"}
+    assert ghost_response(Finished(SHORT, without)).engine == "reference:corrected"
+
+
+@pytest.mark.slow
+def test_design_ranks_on_pinocchio_as_on_the_reference() -> None:
+    from feeddrive_mj.design.job import run_design
+    from feeddrive_mj.design.settings import Settings
+
+    settings = Settings(
+        bases=("cycloidal",), shapers=("ZV",), frequency_errors=(0.1,), end_fractions=(0.5,),
+        textbook_errors=(),
+    )  # fmt: skip
+    doc, _, _ = run_design(
+        "cycloidal-v0.04", "reference,pinocchio", settings, workers=2, progress=False
+    )
+    assert doc["engines"] == ["reference:corrected", "pinocchio"]
+    assert doc["ranking"]["pinocchio"] == doc["ranking"]["reference:corrected"]
+
+
+# --------------------------------------------------------------------------------------------
 # The check is live: an inertia changed in a copy of the MJCF file
 # --------------------------------------------------------------------------------------------
 

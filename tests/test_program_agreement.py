@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, PROGRAM_PRESETS, preset
 from feeddrive_mj.inputs.scenario import loads_scenario
@@ -29,6 +30,11 @@ RATE_TOL = 1e-6  # docs/metrics.md: every contract signal
 TRACK_TOL = 1e-10  # docs/metrics.md: |s - s_program| <= 1e-10 L
 
 NEW_PRESETS = list(PROGRAM_PRESETS)
+#: The third engine when its extra is installed (CI installs it), held to the same thresholds
+#: against the reference and against MuJoCo (measured: N on polynomial7-v0.01 4.5e-7 against the
+#: reference, 2.7e-7 against MuJoCo, at Pinocchio's rtol 1e-13).
+THIRD = [e for e in engines.installed() if e == "pinocchio"]
+THREE_WAY = [(e, against) for e in THIRD for against in ("reference:corrected", "mujoco")]
 
 #: Backwards, with a back-off: 0.7 -> 0.5 -> 0.56 -> 0.2 over T = 30.
 REVERSE_MOVE = "t,s\n0,0.7\n6,0.62\n12,0.5\n16,0.53\n20,0.56\n25,0.3\n30,0.2\n"
@@ -45,7 +51,7 @@ def results(tmp_path_factory):
     tail = rest.split("\n", 1)[1].replace("t_end = 120.0", "t_end = 80.0")
     sc = loads_scenario(head + body + tail, name="shaped-backwards", base_dir=folder)
     scenarios = {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": sc}
-    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], workers=2)
+    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected", *THIRD], workers=2)
     return dict(zip(scenarios, runs, strict=True))
 
 
@@ -116,3 +122,18 @@ def test_friction_changes_sign_where_the_table_reverses(results, name: str) -> N
             friction = mu * n * (prog.signs[i] - prog.signs[i - 1])
             assert 0.9 < jump / friction < 1.1, (resp.engine, tb, jump / friction)
         assert jumps["mujoco"] == pytest.approx(jumps["reference:corrected"], rel=1e-3)
+
+
+@pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
+@pytest.mark.parametrize("name", [*NEW_PRESETS, "shaped-backwards"])
+@pytest.mark.slow
+def test_three_way_agreement(results, name: str, pair: tuple[str, str]) -> None:
+    res = results[name]
+    engine, against = pair
+    agree = agreement(res.responses[engine], res.responses[against], res.scenario)
+    for sig, tol in [*((s, CONTRACT_TOL) for s in CONTRACT), ("N", N_TOL),
+                     *((s, RATE_TOL) for s in RATES)]:  # fmt: skip
+        err = agree[sig]["nrmse"]
+        assert err is not None and err <= tol, f"{name}: NRMSE of {sig} is {err} > {tol:g}"
+    track = tracking_error(res.responses[engine], res.scenario)["max_over_L"]
+    assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"
