@@ -9,6 +9,11 @@ positions, f_P, N and the five rates, the relative error of the peak of h1 just 
 MuJoCo's tracking error and, for contrast, the NRMSE of h1 against the as-printed reference::
 
     .venv/bin/python scripts/agreement_table.py [--workers 2]
+
+With ``--three-way`` (needs the extra, ``pip install -e '.[pinocchio]'``) it runs every preset
+on the corrected reference, MuJoCo and Pinocchio instead and prints docs/pinocchio.md's table:
+per preset and pair, the largest NRMSE over every contract signal and its signal, and each
+simulator's tracking error.
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ import argparse
 import sys
 
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
-from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
+from feeddrive_mj.contract import SIGNALS
+from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, preset
 from feeddrive_mj.runs.runner import run_many
 
 #: The table's NRMSE columns: (signal, header).
@@ -58,11 +64,38 @@ def table(workers: int) -> str:
     return "\n".join(lines)
 
 
+#: The three-way table's pairs: (engine, against).
+THREE_WAY = (
+    ("pinocchio", "reference:corrected"),
+    ("pinocchio", "mujoco"),
+    ("mujoco", "reference:corrected"),
+)
+
+
+def three_way(workers: int) -> str:
+    """Every preset on the three engines; the Markdown table of docs/pinocchio.md."""
+    names = ["reference:corrected", "mujoco", "pinocchio"]
+    results = run_many([preset(n) for n in PRESETS], names, workers=workers)
+    head = [f"{a} vs {b}" for a, b in THREE_WAY] + ["max \\|s - s_prog\\| / L (Pinocchio)"]
+    lines = ["| preset | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
+    for res in results:
+        cells = []
+        for a, b in THREE_WAY:
+            ag = res.agreement().pair(a, b).nrmse
+            sig = max((s for s in SIGNALS if ag[s] is not None), key=lambda s: ag[s])
+            cells.append(f"{ag[sig]:.1e} ({sig})")
+        track = tracking_error(res.responses["pinocchio"], res.scenario)["max_over_L"]
+        cells.append(f"{track:.1e}")
+        lines.append(f"| {res.scenario.name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--three-way", action="store_true", help="every preset on three engines")
     args = ap.parse_args()
-    print(table(args.workers))
+    print(three_way(args.workers) if args.three_way else table(args.workers))
     return 0
 
 
