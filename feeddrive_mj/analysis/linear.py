@@ -40,6 +40,40 @@ def central_jacobian(
     return np.column_stack(cols)
 
 
+def newton_to_rounding(
+    residual: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    steps: Sequence[float],
+    max_iter: int,
+) -> tuple[np.ndarray, float]:
+    """Newton's method on ``residual(x) = 0`` with a :func:`central_jacobian`, iterated until the
+    residual stops falling (rounding reached) or ``max_iter`` steps.
+
+    The static equilibria of the engines with the table held: each engine's residual is its
+    free coordinates' accelerations.
+
+    Returns
+    -------
+    x : ndarray
+        The iterate with the smallest ``max |residual|`` (a copy).
+    residual : float
+        That ``max |residual|``.
+    """
+    x = np.array(x0, dtype=float)
+    r = residual(x)
+    best = (x.copy(), float(np.max(np.abs(r))))
+    for _ in range(max_iter):
+        jac = central_jacobian(residual, x, steps)
+        x = x - np.linalg.solve(jac, r)
+        r = residual(x)
+        res = float(np.max(np.abs(r)))
+        if res < best[1]:
+            best = (x.copy(), res)
+        else:  # no further progress: rounding reached
+            break
+    return best
+
+
 def oscillatory_eigenpairs(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The eigenvalues with ``Im lambda > 0`` of ``A`` and their eigenvectors, by ``|lambda|``.
 

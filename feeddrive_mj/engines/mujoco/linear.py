@@ -41,7 +41,7 @@ from collections.abc import Iterable
 import mujoco
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian
+from feeddrive_mj.analysis.linear import central_jacobian, newton_to_rounding
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
 from feeddrive_mj.engines.mujoco.model import build_model
 from feeddrive_mj.engines.mujoco.physics import FeedDrive
@@ -150,20 +150,10 @@ class HeldMachine:
             qq[self.free_q] = x
             return self.held_acceleration(qq)[0][self.free_v]
 
-        r = residual(q[self.free_q])
-        best = (q.copy(), float(np.max(np.abs(r))))
-        for _ in range(MAX_NEWTON):
-            x0 = q[self.free_q].copy()
-            jac = central_jacobian(residual, x0, self.dq)
-            q[self.free_q] = x0 - np.linalg.solve(jac, r)
-            r = residual(q[self.free_q])
-            res = float(np.max(np.abs(r)))
-            if res < best[1]:
-                best = (q.copy(), res)
-            else:  # no further progress: rounding reached
-                break
-        qpos = best[0]
-        return qpos, self.held_acceleration(qpos)[1], best[1]
+        x, res = newton_to_rounding(residual, q[self.free_q], self.dq, MAX_NEWTON)
+        qpos = q.copy()
+        qpos[self.free_q] = x
+        return qpos, self.held_acceleration(qpos)[1], res
 
     def equilibrium_values(self, qpos: np.ndarray, thrust: float) -> dict[str, float]:
         """The contract's equilibrium keys at ``qpos`` held by ``thrust`` (paper frame)."""

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
+from feeddrive_mj.analysis.linear import modes_from_state_matrix, newton_to_rounding
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.engine import FREE_JOINTS, ScenarioEngine
@@ -49,21 +49,10 @@ def equilibrium(engine: ScenarioEngine, s: float, max_iter: int = 12) -> tuple[n
         d.qpos[free_q] = x
         return engine.qacc_free()
 
-    r = engine.qacc_free()
-    best = (d.qpos.copy(), float(np.max(np.abs(r))))
-    for _ in range(max_iter):
-        x0 = d.qpos[free_q].copy()
-        jac = central_jacobian(residual, x0, steps)
-        d.qpos[free_q] = x0 - np.linalg.solve(jac, r)
-        r = engine.qacc_free()
-        res = float(np.max(np.abs(r)))
-        if res < best[1]:
-            best = (d.qpos.copy(), res)
-        else:  # no further progress: machine precision reached
-            break
-    d.qpos[:] = best[0]
+    x, res = newton_to_rounding(residual, d.qpos[free_q].copy(), steps, max_iter)
+    d.qpos[free_q] = x
     engine.qacc_free()
-    return best[0], best[1]
+    return d.qpos.copy(), res
 
 
 def equilibrium_values(engine: ScenarioEngine) -> dict[str, float]:

@@ -23,7 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
+from feeddrive_mj.analysis.linear import (
+    central_jacobian,
+    modes_from_state_matrix,
+    newton_to_rounding,
+)
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
 from feeddrive_mj.engines.pinocchio import model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
@@ -91,19 +95,9 @@ class HeldMachine:
             qq[self.free] = x
             return self.held_acceleration(qq)[0][self.free]
 
-        r = residual(q[self.free])
-        best = (q.copy(), float(np.max(np.abs(r))))
-        for _ in range(MAX_NEWTON):
-            x0 = q[self.free].copy()
-            jac = central_jacobian(residual, x0, self.dq)
-            q[self.free] = x0 - np.linalg.solve(jac, r)
-            r = residual(q[self.free])
-            res = float(np.max(np.abs(r)))
-            if res < best[1]:
-                best = (q.copy(), res)
-            else:  # no further progress: rounding reached
-                break
-        return best[0], best[1]
+        x, res = newton_to_rounding(residual, q[self.free], self.dq, MAX_NEWTON)
+        q[self.free] = x
+        return q, res
 
     def values(self, q: np.ndarray) -> dict[str, float]:
         """The contract's equilibrium keys at the held state ``q`` (paper frame)."""
