@@ -121,8 +121,18 @@ SCENARIOS = {**{n: preset(n) for n in PRESETS if n not in PROGRAM_PRESETS}, **UN
 @pytest.fixture(scope="module")
 def results():
     """Every scenario on MuJoCo and the corrected reference, over two processes."""
-    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected", *THIRD], workers=2)
+    runs = run_many(SCENARIOS.values(), ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(SCENARIOS, runs, strict=True))
+
+
+@pytest.fixture(scope="module")
+def third_results(results):
+    """The same scenarios on the third engine, with the MuJoCo and reference responses."""
+    runs = run_many(SCENARIOS.values(), THIRD, workers=2)
+    return {
+        name: {**results[name].responses, **run.responses}
+        for name, run in zip(SCENARIOS, runs, strict=True)
+    }
 
 
 def test_unlike_scenarios_are_unlike_the_paper() -> None:
@@ -190,22 +200,22 @@ def test_signals_are_finite_and_on_one_grid(results) -> None:
 @pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
 @pytest.mark.parametrize("name", list(SCENARIOS))
 @pytest.mark.slow
-def test_three_way_agreement(results, name: str, pair: tuple[str, str]) -> None:
+def test_three_way_agreement(third_results, name: str, pair: tuple[str, str]) -> None:
     """Pinocchio against the corrected reference and against MuJoCo: every contract signal to
     NRMSE_TOL, the h1 peaks to PEAK_H1_TOL, its own tracking to TRACK_TOL and its equilibria to
     EQ_TOL, as MuJoCo against the reference (measured: <= 3.9e-7, N against MuJoCo on
     off-centre-a-ne-b, MuJoCo's step error)."""
-    res = results[name]
+    sc = SCENARIOS[name]
     engine, against = pair
-    agree = agreement(res.responses[engine], res.responses[against], res.scenario)
+    resp, other = third_results[name][engine], third_results[name][against]
+    agree = agreement(resp, other, sc)
     for sig in COMPARED:
         err = agree[sig]["nrmse"]
         assert err is not None and err <= NRMSE_TOL, f"{name}: {sig} {err}"
     for window, err in agree["h1"]["peak_error"].items():
         assert err <= PEAK_H1_TOL, f"{name}: peak h1 ({window}) differs by {err:.2e}"
-    track = tracking_error(res.responses[engine], res.scenario)["max_over_L"]
+    track = tracking_error(resp, sc)["max_over_L"]
     assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"
-    resp, other = res.responses[engine], res.responses[against]
     scale = max(abs(v) for k, v in other.equilibrium_start.items() if k in ("h1", "h3"))
     for which in ("equilibrium_start", "equilibrium_end"):
         for key in ("h1", "h3", "h5"):

@@ -51,7 +51,7 @@ def results(tmp_path_factory):
     tail = rest.split("\n", 1)[1].replace("t_end = 120.0", "t_end = 80.0")
     sc = loads_scenario(head + body + tail, name="shaped-backwards", base_dir=folder)
     scenarios = {**{n: preset(n) for n in NEW_PRESETS}, "shaped-backwards": sc}
-    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected", *THIRD], workers=2)
+    runs = run_many(scenarios.values(), ["mujoco", "reference:corrected"], workers=2)
     return dict(zip(scenarios, runs, strict=True))
 
 
@@ -124,16 +124,26 @@ def test_friction_changes_sign_where_the_table_reverses(results, name: str) -> N
         assert jumps["mujoco"] == pytest.approx(jumps["reference:corrected"], rel=1e-3)
 
 
+@pytest.fixture(scope="module")
+def third_results(results):
+    """The same scenarios on the third engine, with the MuJoCo and reference responses."""
+    runs = run_many([r.scenario for r in results.values()], THIRD, workers=2)
+    return {
+        name: (res.scenario, {**res.responses, **run.responses})
+        for (name, res), run in zip(results.items(), runs, strict=True)
+    }
+
+
 @pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
 @pytest.mark.parametrize("name", [*NEW_PRESETS, "shaped-backwards"])
 @pytest.mark.slow
-def test_three_way_agreement(results, name: str, pair: tuple[str, str]) -> None:
-    res = results[name]
+def test_three_way_agreement(third_results, name: str, pair: tuple[str, str]) -> None:
+    sc, responses = third_results[name]
     engine, against = pair
-    agree = agreement(res.responses[engine], res.responses[against], res.scenario)
+    agree = agreement(responses[engine], responses[against], sc)
     for sig, tol in [*((s, CONTRACT_TOL) for s in CONTRACT), ("N", N_TOL),
                      *((s, RATE_TOL) for s in RATES)]:  # fmt: skip
         err = agree[sig]["nrmse"]
         assert err is not None and err <= tol, f"{name}: NRMSE of {sig} is {err} > {tol:g}"
-    track = tracking_error(res.responses[engine], res.scenario)["max_over_L"]
+    track = tracking_error(responses[engine], sc)["max_over_L"]
     assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"
