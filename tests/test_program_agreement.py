@@ -134,6 +134,10 @@ def third_results(results):
     }
 
 
+# The first of these sets up the Pinocchio runs (about a minute of CPU time over two workers on
+# an idle machine; 312 s of wall time on the 2-core machine shared by seven jobs, past the
+# suite's 300 s): 900 s keeps the guard against a hung run.
+@pytest.mark.timeout(900)
 @pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
 @pytest.mark.parametrize("name", [*NEW_PRESETS, "shaped-backwards"])
 @pytest.mark.slow
