@@ -281,7 +281,7 @@ def test_panel_plots_h1_of_each_engine_and_puts_the_cursor_on_it(result):
         k = vr.n_frames // 3
         t = float(vr.times[k])
         frame = vr.frame(k)
-    assert [c.label for c in panel.curves] == ["MuJoCo", "reference"]
+    assert [c.label for c in panel.curves] == ["MuJoCo", "reference (corrected)"]  # registry labels
     out = frame[vr.view_height :]
     bg = panel.background
     t_end = float(mj.time[-1])
