@@ -74,7 +74,9 @@ def _close(a, b):
 
 
 def test_engine_lists_are_registry_names():
-    assert set(ENGINES) == set(engines.REGISTRY), "reproduce must run every registered engine"
+    # every engine of the base install; an optional extra's (Pinocchio) by --engines
+    base = {n for n in engines.REGISTRY if not engines.spec(n).needs}
+    assert set(ENGINES) == base, "reproduce must run every registered engine of the base install"
     assert REFERENCES == ("reference:corrected", "reference:as-printed")
     assert set(experiments.JUDGED) <= set(ENGINES)
     assert experiments.SENSITIVITY_ENGINE in experiments.JUDGED
