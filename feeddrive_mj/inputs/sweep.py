@@ -4,7 +4,7 @@ A sweep file is TOML (docs/sweep.md)::
 
     [base]
     preset = "cycloidal-v0.01"     # or scenario = "base.toml" (relative to the sweep file)
-    unset = ["motion.duration"]    # optional: keys of the base to drop
+    unset = ["cutting.f_cx"]       # optional: keys of the base to drop
     "simulation.t_end" = 90.0      # optional overrides, by the scenario's dotted keys
 
     [sweep]
@@ -16,38 +16,45 @@ A sweep file is TOML (docs/sweep.md)::
 
 Every point's scenario is validated when the file is read, before anything runs; a bad point
 is a one-line :class:`ScenarioError` naming the point, its values and the key. Each point
-carries a run id: a hash of its scenario (everything but the name), so that a rerun of the
-same scenario is recognised whatever the file around it.
+carries a run id: a hash of its scenario (everything but the name, and every input read from
+elsewhere, such as a tabulated move's samples), so that a rerun of the same scenario is
+recognised whatever the file around it. A value for one key of an exclusive pair
+(:data:`EXCLUSIVE`: ``motion.duration`` / ``motion.v_max``) replaces the other key of the base.
+The points are made when asked for (:class:`SweepPoints`), never held all at once, and a sweep
+of more than :data:`.sweep_axes.MAX_POINTS` points (times the budget factor) is refused before
+any is made.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import json
-import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from feeddrive_mj.checks import ScenarioError, check_keys, number
+from feeddrive_mj.checks import ScenarioError, check_keys
 from feeddrive_mj.inputs.presets import preset
-from feeddrive_mj.inputs.scenario import Scenario, load_scenario, scenario_from_dict
+from feeddrive_mj.inputs.scenario import (
+    Scenario,
+    load_scenario,
+    read_text_file,
+    scenario_from_dict,
+)
+from feeddrive_mj.inputs.sweep_axes import combine, max_points, sample
 
 #: Sections whose keys an axis or an override may name (``section.key``).
 SECTIONS = ("machine", "motion", "cutting", "simulation", "units")
 MODES = ("grid", "zip", "sample")
-SPACINGS = ("linear", "log")
 _BASE_KEYS = frozenset({"preset", "scenario", "unset"})
 _MODE_KEYS = {"grid": frozenset({"mode"}), "zip": frozenset({"mode"})}
 _MODE_KEYS["sample"] = frozenset({"mode", "n", "seed"})
-_RANGE_KEYS = frozenset({"start", "stop", "num", "spacing"})
-_SAMPLE_KEYS = frozenset({"low", "high", "spacing"})
+#: Keys of which a scenario takes exactly one: a value given for one (an axis or an override)
+#: replaces the other key of the base.
+EXCLUSIVE = (("motion.duration", "motion.v_max"),)
 
 
 @dataclass(frozen=True)
@@ -84,15 +91,18 @@ class Sweep:
         The file's text (recorded with the results).
     base : dict
         The base scenario in the file layout, keys unset and overrides applied (validated
-        with each point's values: a base may lack a key that an axis gives, such as
-        ``motion.v_max`` after ``unset = ["motion.duration"]``).
+        with each point's values: an axis may give a key the base lacks, or replace the other
+        key of an exclusive pair, as ``motion.v_max`` replaces ``motion.duration``).
     name : str
         The base scenario's name (each point is named ``<name>-<run id>``).
     mode : str
         One of :data:`MODES`.
     axes : tuple of str
         The swept dotted keys, in file order.
-    points : tuple of SweepPoint
+    points : SweepPoints
+        The points, made when asked for (a sequence: ``len``, index, iteration).
+    replaced : tuple of (str, str)
+        ``(key, base key)``: the base keys that an axis or override replaces (:data:`EXCLUSIVE`).
     """
 
     source: str
@@ -101,22 +111,95 @@ class Sweep:
     name: str
     mode: str
     axes: tuple[str, ...]
-    points: tuple[SweepPoint, ...]
+    points: SweepPoints
+    replaced: tuple[tuple[str, str], ...] = ()
+
+
+class SweepPoints(Sequence[SweepPoint]):
+    """The points of a sweep, each made (and validated) when asked for.
+
+    ``values(i)`` gives a point's swept values without building its scenario; ``run_ids()``
+    the run ids of every point (computed once, when the file is read).
+    """
+
+    def __init__(
+        self,
+        base: Mapping[str, Any],
+        name: str,
+        keys: tuple[str, ...],
+        row: Callable[[int], tuple[Any, ...]],
+        n: int,
+    ) -> None:
+        self._base, self._name, self._keys, self._row, self._n = base, name, keys, row, n
+        self._ids: list[str] | None = None
+
+    def __len__(self) -> int:
+        return self._n
+
+    def values(self, i: int) -> tuple[tuple[str, Any], ...]:
+        """The swept keys and their values at point ``i``."""
+        return tuple(zip(self._keys, self._row(i), strict=True))
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(self._n))]
+        if not -self._n <= i < self._n:
+            raise IndexError(f"point {i}: the sweep has {self._n} points")
+        i %= self._n
+        values = self.values(i)
+        try:
+            sc = scenario_from_dict(apply(self._base, dict(values)), name=self._name)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{describe(i, values)}: {exc}") from None
+        rid = scenario_id(sc)
+        return SweepPoint(i, values, dataclasses.replace(sc, name=f"{self._name}-{rid}"), rid)
+
+    def run_ids(self) -> list[str]:
+        """Every point's run id, in order; validates every point (once) and refuses two points
+        with the same scenario."""
+        if self._ids is None:
+            ids: list[str] = []
+            seen: dict[str, int] = {}
+            for i in range(self._n):
+                rid = self[i].run_id
+                if rid in seen:
+                    raise ScenarioError(
+                        f"{describe(i, self.values(i))}: the same scenario as point {seen[rid]} "
+                        f"(run id {rid})"
+                    )
+                seen[rid] = i
+                ids.append(rid)
+            self._ids = ids
+        return list(self._ids)
+
+
+def describe(i: int, values: tuple[tuple[str, Any], ...]) -> str:
+    """``point 4 (motion.v_max = 0.005)``: a point for messages."""
+    return f"point {i} ({', '.join(f'{k} = {v!r}' for k, v in values)})"
 
 
 def scenario_id(scenario: Scenario) -> str:
     """A hash of the scenario's content (every section; the name excluded): 16 hex digits.
 
     Numbers enter by their shortest round-trip text (``repr``), so equal scenarios give equal
-    ids in any process and on any machine.
+    ids in any process and on any machine. What the scenario read from elsewhere enters too
+    (the program's options that its file does not hold: a tabulated move's samples), so a
+    changed move file under the same path is a new run.
     """
     data = {k: v for k, v in scenario.to_dict().items() if k != "name"}
+    written = data.get("motion", {})
+    read = {k: v for k, v in scenario.motion.options if k not in written}
+    if read:
+        data["motion_inputs"] = read
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, budget: float = 1.0) -> Sweep:
     """Read, expand and validate a sweep file (a ``scenario =`` path is relative to it).
+
+    The file must be a regular UTF-8 file of at most ``MAX_FILE_BYTES`` (as a scenario file);
+    ``budget`` multiplies :data:`~feeddrive_mj.inputs.sweep_axes.MAX_POINTS`.
 
     Raises
     ------
@@ -124,56 +207,71 @@ def load_sweep(path: str | Path) -> Sweep:
         One line naming the file, the key (and the point) and what is allowed.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read sweep file ({exc.strerror})") from None
+    text = read_text_file(path, "sweep file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        raise ScenarioError(f"{path}: not valid TOML ({' '.join(str(exc).split())})") from None
     try:
-        return sweep_from_dict(data, base_dir=path.resolve().parent, source=str(path), text=text)
+        return sweep_from_dict(
+            data, base_dir=path.resolve().parent, source=str(path), text=text, budget=budget
+        )
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
 
 def sweep_from_dict(
-    data: Mapping[str, Any], base_dir: Path, source: str = "<sweep>", text: str = ""
+    data: Mapping[str, Any],
+    base_dir: Path,
+    source: str = "<sweep>",
+    text: str = "",
+    budget: float = 1.0,
 ) -> Sweep:
-    """Expand and validate a sweep given as a dict in the file's layout."""
+    """Expand and validate a sweep given as a dict in the file's layout (``budget`` as for
+    :func:`load_sweep`)."""
     if not isinstance(data, Mapping):
         raise ScenarioError("sweep file: must be a table with [base] and [sweep]")
     tables = check_keys("sweep file", dict(data), {"base", "sweep"})
     for name in ("base", "sweep"):
         if name not in tables:
             raise ScenarioError(f"[{name}]: missing table (required)")
-    base, name = _base(tables["base"], base_dir)
+    base, name, replaced = _base(tables["base"], base_dir)
     mode, axes = _axes(tables["sweep"])
-    rows = _sample(tables["sweep"], axes) if mode == "sample" else _combine(mode, axes)
+    limit = max_points(budget)
+    if mode == "sample":
+        row, n = sample(tables["sweep"], axes, limit)
+    else:
+        row, n = combine(mode, axes, limit)
     keys = tuple(axes)
-    points, seen = [], {}
-    for i, row in enumerate(rows):
-        values = tuple(zip(keys, row, strict=True))
-        where = f"point {i} ({', '.join(f'{k} = {v!r}' for k, v in values)})"
-        try:
-            sc = scenario_from_dict(apply(base, dict(values)), name=name)
-        except ScenarioError as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
-        rid = scenario_id(sc)
-        if rid in seen:
-            raise ScenarioError(f"{where}: the same scenario as point {seen[rid]} (run id {rid})")
-        seen[rid] = i
-        sc = dataclasses.replace(sc, name=f"{name}-{rid}")
-        points.append(SweepPoint(i, values, sc, rid))
-    return Sweep(source, text, base, name, mode, keys, tuple(points))
+    replaced += tuple(
+        (k, other) for k in keys for other in partners(k) if _has(base, other) and other not in keys
+    )
+    points = SweepPoints(base, name, keys, row, n)
+    points.run_ids()  # every point validated now, before anything runs
+    return Sweep(source, text, base, name, mode, keys, points, replaced)
+
+
+def partners(key: str) -> tuple[str, ...]:
+    """The other keys of the exclusive pairs :data:`EXCLUSIVE` that hold ``key``."""
+    return tuple(o for pair in EXCLUSIVE if key in pair for o in pair if o != key)
+
+
+def _has(data: Mapping[str, Any], key: str) -> bool:
+    section, _, name = key.partition(".")
+    return isinstance(data.get(section), Mapping) and name in data[section]
 
 
 def apply(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """A copy of a scenario dict (file layout) with ``section.key`` values set."""
+    """A copy of a scenario dict (file layout) with ``section.key`` values set; a value for
+    one key of an exclusive pair (:data:`EXCLUSIVE`) drops the other key, unless the
+    overrides give both."""
     out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
     for key, value in overrides.items():
         section, name = split_key(key)
+        for other in partners(key):
+            if other not in overrides:
+                s2, n2 = split_key(other)
+                out.get(s2, {}).pop(n2, None)
         out.setdefault(section, {})[name] = value
     return out
 
@@ -192,13 +290,23 @@ def split_key(key: str) -> tuple[str, str]:
 def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dict[str, Any]:
     """Dotted keys of a table: ``"machine.mu" = v`` and ``machine.mu = v`` (a nested table)."""
     out: dict[str, Any] = {}
+
+    def put(key: str, value: Any) -> None:
+        if key in out:
+            raise ScenarioError(
+                f"[{where}] {key}: given twice (a quoted and a dotted key name the same key); "
+                "give it once"
+            )
+        out[key] = value
+
     for key, value in table.items():
         if key in fixed:
-            out[key] = value
+            put(key, value)
         elif key in SECTIONS and isinstance(value, dict):
-            out.update({f"{key}.{k}": v for k, v in value.items()})
+            for k, v in value.items():
+                put(f"{key}.{k}", v)
         else:
-            out[key] = value
+            put(key, value)
     for key in out:
         if key not in fixed:
             try:
@@ -208,8 +316,9 @@ def _flatten(where: str, table: Mapping[str, Any], fixed: frozenset[str]) -> dic
     return out
 
 
-def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
-    """``[base]``: a preset or a scenario file, keys to drop, then overrides; and its name."""
+def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str, tuple[tuple[str, str], ...]]:
+    """``[base]``: a preset or a scenario file, keys to drop, then overrides; its name; and the
+    base keys the overrides replace (:data:`EXCLUSIVE`)."""
     if not isinstance(table, dict):
         raise ScenarioError(f"[base]: must be a table, got {table!r}")
     flat = _flatten("base", table, _BASE_KEYS)
@@ -233,7 +342,13 @@ def _base(table: Any, base_dir: Path) -> tuple[dict[str, Any], str]:
             raise ScenarioError(f"[base] unset: {key} is not a key of the base scenario")
         del data[section][name]
     overrides = {k: v for k, v in flat.items() if k not in _BASE_KEYS}
-    return apply(data, overrides), sc.name
+    replaced = tuple(
+        (k, other)
+        for k in overrides
+        for other in partners(k)
+        if _has(data, other) and other not in overrides
+    )
+    return apply(data, overrides), sc.name, replaced
 
 
 def _axes(table: Any) -> tuple[str, dict[str, Any]]:
@@ -251,98 +366,3 @@ def _axes(table: Any) -> tuple[str, dict[str, Any]]:
     if not axes:
         raise ScenarioError('[sweep]: no axis; add one such as "motion.v_max" = [0.01, 0.02]')
     return mode, axes
-
-
-def _combine(mode: str, specs: Mapping[str, Any]) -> list[tuple[Any, ...]]:
-    """The points of a grid (product; first axis slowest) or a zip (same lengths)."""
-    axes = {k: _axis_values(k, spec) for k, spec in specs.items()}
-    if mode == "grid":
-        return list(itertools.product(*axes.values()))
-    lengths = {k: len(v) for k, v in axes.items()}
-    if len(set(lengths.values())) > 1:
-        listed = ", ".join(f"{k} has {n}" for k, n in lengths.items())
-        raise ScenarioError(f"[sweep] mode zip: every axis needs the same length; {listed}")
-    return list(zip(*axes.values(), strict=True))
-
-
-def _axis_values(key: str, spec: Any) -> list[Any]:
-    """An axis of a grid or zip: a list of numbers or strings, or a range table."""
-    where = f"[sweep] {key}"
-    if isinstance(spec, list):
-        if not spec:
-            raise ScenarioError(f"{where}: an empty list")
-        if all(isinstance(v, str) for v in spec):
-            return list(spec)
-        return [number(where, v, "real") for v in spec]
-    if not isinstance(spec, dict):
-        raise ScenarioError(
-            f"{where}: must be a list of values or {{ start, stop, num, spacing }}, got {spec!r}"
-        )
-    r = check_keys(where, spec, _RANGE_KEYS)
-    for k in ("start", "stop", "num"):
-        if k not in r:
-            raise ScenarioError(f"{where}.{k}: missing key of the range {{ start, stop, num }}")
-    start, stop = (
-        number(f"{where}.start", r["start"], "real"),
-        number(f"{where}.stop", r["stop"], "real"),
-    )
-    num = r["num"]
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-        raise ScenarioError(f"{where}.num: must be an integer >= 1, got {num!r}")
-    if _spacing(where, r) == "log":
-        if start <= 0 or stop <= 0:
-            raise ScenarioError(f"{where}: spacing log needs start and stop > 0")
-        values = np.geomspace(start, stop, num)
-    else:
-        values = np.linspace(start, stop, num)
-    # 15 significant digits: a range's 0.02 reads 0.02, not 0.020000000000000004
-    return [float(f"{v:.15g}") for v in values]
-
-
-def _spacing(where: str, table: Mapping[str, Any]) -> str:
-    spacing = table.get("spacing", "linear")
-    if spacing not in SPACINGS:
-        raise ScenarioError(f"{where}.spacing: must be linear or log, got {spacing!r}")
-    return spacing
-
-
-def _sample(table: Mapping[str, Any], specs: Mapping[str, Any]) -> list[tuple[float, ...]]:
-    """A Latin hypercube of ``n`` points over the axes' ranges (scipy.stats.qmc, ``seed``)."""
-    from scipy.stats import qmc
-
-    for key in ("n", "seed"):
-        value = table.get(key)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int)
-            or value < (1 if key == "n" else 0)
-        ):
-            allowed = "an integer >= 1" if key == "n" else "an integer >= 0 (makes it repeatable)"
-            raise ScenarioError(f"[sweep] {key}: mode sample needs {allowed}, got {value!r}")
-    lows, highs, logs = [], [], []
-    for key, spec in specs.items():
-        where = f"[sweep] {key}"
-        if not isinstance(spec, dict):
-            raise ScenarioError(f"{where}: mode sample takes a range {{ low, high }}, got {spec!r}")
-        r = check_keys(where, spec, _SAMPLE_KEYS)
-        for k in ("low", "high"):
-            if k not in r:
-                raise ScenarioError(f"{where}.{k}: missing key of the range {{ low, high }}")
-        lo, hi = (
-            number(f"{where}.low", r["low"], "real"),
-            number(f"{where}.high", r["high"], "real"),
-        )
-        if not lo < hi:
-            raise ScenarioError(f"{where}: needs low < high, got {lo:g} and {hi:g}")
-        log = _spacing(where, r) == "log"
-        if log and lo <= 0:
-            raise ScenarioError(f"{where}: spacing log needs low > 0")
-        lows.append(math.log(lo) if log else lo)
-        highs.append(math.log(hi) if log else hi)
-        logs.append(log)
-    unit = qmc.LatinHypercube(d=len(specs), rng=np.random.default_rng(table["seed"]))
-    cube = qmc.scale(unit.random(table["n"]), lows, highs)
-    return [
-        tuple(float(math.exp(x)) if log else float(x) for x, log in zip(row, logs, strict=True))
-        for row in cube
-    ]

@@ -6,7 +6,8 @@ After every run (docs/reliability.md, "After a run"):
 - no deflection (h1, h3, h5, and L times theta_M, theta_B) exceeds ``DEFLECTION_BOUND * L``:
   beyond it the run has left what the model describes (it diverged);
 - each simulator (MuJoCo) followed its program: ``max |s - s_program| <= TRACKING_BOUND * D``,
-  D the travel;
+  D the travel (the ideal drive; with a servo drive the following error is the physics, and
+  the check is that it stays below ``DEFLECTION_BOUND * L``: beyond that the loop diverged);
 - each simulator and the judging reference (the corrected one) agree: the NRMSE of the five
   deflections taken together (:func:`deflection_nrmse`) is at most ``AGREEMENT_BOUND``.
 
@@ -23,7 +24,6 @@ import numpy as np
 
 from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.metrics import tracking_error
-from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.inputs.timescales import DEFLECTION_BOUND
 from feeddrive_mj.results import Response
@@ -77,7 +77,7 @@ def check_result(result: RunResult) -> None:
     L = sc.machine.L
     key = responsible_key(sc)
     for name, resp in result.responses.items():
-        for signal in SIGNALS:
+        for signal in resp.names:
             bad = ~np.isfinite(resp.signals[signal])
             if bad.any():
                 t = float(resp.time[int(np.argmax(bad))])
@@ -90,12 +90,15 @@ def check_result(result: RunResult) -> None:
                 f"{key}: {name} diverged: {list(DEFLECTIONS)[k]} reached {worst / L:.3g} L at "
                 f"t = {float(resp.time[i]):.6g}, beyond {DEFLECTION_BOUND:g} L"
             )
+    servo = sc.drive is not None
+    if servo:
+        _check_following_error(result, sc.time_scale()[1])
     top = engine_registry.judge(result.responses)
     for sim in engine_registry.simulators(result.responses):
         label = engine_registry.spec(sim).label
         travel = abs(sc.motion.s_end - sc.motion.s_start)
         err = tracking_error(result.responses[sim], sc)["max_abs"] / travel
-        if not err <= TRACKING_BOUND:
+        if not servo and not err <= TRACKING_BOUND:
             raise RunCheckError(
                 f"{key}: the {label} table left its program: tracking error {err:.3g} of the "
                 f"travel > {TRACKING_BOUND:g} (time step {sc.timestep():.3g}, the program's "
@@ -108,4 +111,18 @@ def check_result(result: RunResult) -> None:
                 f"{key}: {label} and the {engine_registry.spec(top).label} disagree: "
                 f"deflection NRMSE {nrmse:.3g} > {AGREEMENT_BOUND:g} (time step "
                 f"{sc.timestep():.3g})"
+            )
+
+
+def _check_following_error(result: RunResult, key: str) -> None:
+    """A servo run's following error stays below ``DEFLECTION_BOUND * L``: beyond it the
+    closed loop diverged (the table would have left the base)."""
+    L = result.scenario.machine.L
+    for name, resp in result.responses.items():
+        e = np.abs(resp.signals["e"])
+        i = int(np.argmax(e))
+        if not e[i] <= DEFLECTION_BOUND * L:
+            raise RunCheckError(
+                f"{key}: {name} diverged: the following error reached {e[i] / L:.3g} L at "
+                f"t = {float(resp.time[i]):.6g}, beyond {DEFLECTION_BOUND:g} L"
             )
