@@ -425,6 +425,13 @@ def test_missing_pinocchio_is_one_line_naming_the_extra(monkeypatch) -> None:
     assert "\n" not in str(err.value)
 
 
+def test_a_servo_drive_is_refused_before_anything_runs() -> None:
+    import feeddrive_mj
+
+    with pytest.raises(ValueError, match="drive: engine pinocchio does not model a servo drive"):
+        feeddrive_mj.run("servo-v0.01", engines="reference,pinocchio")
+
+
 def test_a_diverging_run_is_a_one_line_error(monkeypatch) -> None:
     make = ps._piece_rhs
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.inputs.timescales import piece_scales
 
@@ -93,5 +94,6 @@ def pinocchio(scenario: Scenario) -> Cost:
     3e-13), so the reference's estimate at Pinocchio's tolerance."""
     from feeddrive_mj.engines.pinocchio import RTOL
 
+    refuse_servo(scenario, "engine pinocchio")  # before anything runs: the ideal drive only
     rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else RTOL
     return Cost(PINOCCHIO_FEV, _dop853_fev(scenario, rtol), "Pinocchio right-hand sides")

@@ -19,6 +19,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from feeddrive_mj.contract import EngineOutput, LinearSystem
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: Integration method of ``scipy.integrate.solve_ivp``.
@@ -48,7 +49,8 @@ class PinocchioEngine:
         self._held = statics.HeldMachine
 
     def simulate(self, scenario: Scenario) -> EngineOutput:
-        """Run the scenario (the engine contract)."""
+        """Run the scenario (the engine contract); a servo drive is refused (one line)."""
+        refuse_servo(scenario, "engine pinocchio")
         return self._simulate(scenario)
 
     def static_equilibrium(self, scenario: Scenario, s: float) -> dict[str, float]:
