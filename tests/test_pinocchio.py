@@ -320,8 +320,7 @@ def test_the_report_and_the_summary_gain_pinocchio_columns(three_engine_run) -> 
 
 
 def test_reproduce_keeps_the_judged_engines() -> None:
-    from feeddrive_mj.paper.experiments import ENGINES
-    from feeddrive_mj.paper.reproduce import run_engines
+    from feeddrive_mj.paper.experiments import ENGINES, run_engines
 
     assert run_engines(None) == ENGINES
     names = run_engines("mujoco,reference,pinocchio")

@@ -9,9 +9,11 @@ the paper does not fix take their defaults from the preset machine
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from feeddrive_mj import engines
+from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, paper_machine, preset
 from feeddrive_mj.inputs.scenario import Scenario
 
@@ -46,6 +48,28 @@ SENSITIVITY_ENGINE = "reference:corrected"
 #: cross-check that sets the reference's default (3e-13); rtol 1e-10 leaves <= 4e-8 NRMSE on
 #: h1, h3, h5 (docs/convergence-reference.md) at half the cost of the default.
 SENSITIVITY_RTOL = 1e-10
+
+
+def run_engines(choice: str | Sequence[str] | None) -> tuple[str, ...]:
+    """The engines of ``feeddrive reproduce``: :data:`ENGINES`, or the ``choice`` (registry
+    names, :func:`feeddrive_mj.engines.select`), which must include the :data:`JUDGED`.
+
+    Raises
+    ------
+    ScenarioError
+        A judged engine left out (one line naming ``engines``).
+    """
+    if choice is None:
+        return ENGINES
+    names = tuple(engines.select(choice))
+    missing = [e for e in JUDGED if e not in names]
+    if missing:
+        raise ScenarioError(
+            f"engines: reproduce judges the claims on {', '.join(JUDGED)}; add "
+            f"{', '.join(missing)} (got {', '.join(names)})"
+        )
+    return names
+
 
 # --------------------------------------------------------------------------------------------
 # Which preset plays which part (docs/conventions.md, "The paper's scenarios")

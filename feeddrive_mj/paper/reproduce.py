@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from feeddrive_mj import engines as engine_registry
-from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.paper import claims as claims_mod
 from feeddrive_mj.paper import figures as paper_figures
@@ -38,6 +37,7 @@ from feeddrive_mj.paper.experiments import (
     SENSITIVITY_ENGINE,
     paper_scenarios,
     preset_of,
+    run_engines,
     sensitivity_scenarios,
 )
 from feeddrive_mj.paper.report import (
@@ -301,26 +301,6 @@ def _runs_files_figures(
         drawn = {d["name"]: d for d in done if isinstance(d, dict)}
         clock.phase("run files and figures")
     return results, sens_runs, [drawn[spec.name] for spec in paper_figures.FIGURES], fmap
-
-
-def run_engines(engines: Sequence[str] | None) -> tuple[str, ...]:
-    """The engines of the job: :data:`ENGINES`, or the given ones (with the :data:`JUDGED`).
-
-    Raises
-    ------
-    ScenarioError
-        A judged engine left out (one line naming ``engines``).
-    """
-    if engines is None:
-        return ENGINES
-    names = tuple(engine_registry.select(engines))
-    missing = [e for e in JUDGED if e not in names]
-    if missing:
-        raise ScenarioError(
-            f"engines: reproduce judges the claims on {', '.join(JUDGED)}; add "
-            f"{', '.join(missing)} (got {', '.join(names)})"
-        )
-    return names
 
 
 def reproduce(
