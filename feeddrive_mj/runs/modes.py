@@ -248,6 +248,7 @@ class ModesResult:
         a temporary name and put in place complete (:func:`.output.staged_folder`); a folder
         that is not empty is refused, or with ``replace`` replaced whole if it is a map's."""
         from feeddrive_mj.viz import modes as viz_modes
+        from feeddrive_mj.viz.html.modes import write_modes_page
 
         with staged_folder(out_dir, replace, MODES_FILES) as (out, target):
             atomic_write_text(out / "modes.csv", self.modes_csv())
@@ -256,6 +257,7 @@ class ModesResult:
             atomic_write_text(out / "modes.json", text)
             atomic_write_text(out / "frf.csv", self.frf_csv())
             viz_modes.write_figures(self, out)
+            write_modes_page(self, out)
             names = sorted(p.name for p in out.iterdir())
         return {name: target / name for name in names}
 
