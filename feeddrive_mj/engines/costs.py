@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: The reference's right-hand-side evaluations per radian of the fastest motion at the
@@ -56,8 +57,32 @@ def reference(scenario: Scenario) -> Cost:
     ``radians``, ``segments``), scaled by the tolerance."""
     from feeddrive_reference import DEFAULT_RTOL
 
-    sc, nu = scenario, scenario.numerics
+    sc = scenario
     rtol = sc.simulation.rtol if sc.simulation.rtol is not None else DEFAULT_RTOL
+    return Cost("reference_fev", _dop853_fev(sc, rtol), "right-hand-side evaluations")
+
+
+def _dop853_fev(sc: Scenario, rtol: float) -> float:
+    """DOP853's right-hand-side evaluations on the machine at ``rtol``:
+    :data:`REFERENCE_FEV_PER_RADIAN` per radian of the fastest motion and
+    :data:`REFERENCE_FEV_PER_SEGMENT` per segment (the run's numerics), scaled by the tolerance."""
+    nu = sc.numerics
     tolerance = max(1.0, (REFERENCE_FEV_RTOL / rtol) ** (1.0 / REFERENCE_ORDER))
     work = REFERENCE_FEV_PER_RADIAN * nu.radians + REFERENCE_FEV_PER_SEGMENT * nu.segments
-    return Cost("reference_fev", work * tolerance, "right-hand-side evaluations")
+    return work * tolerance
+
+
+#: The budget unit of one Pinocchio right-hand side: its evaluations count apart from the
+#: reference's (each costs about six times as much: Python around two ``aba`` calls).
+PINOCCHIO_FEV = "pinocchio_fev"
+
+
+def pinocchio(scenario: Scenario) -> Cost:
+    """Pinocchio's right-hand-side evaluations: DOP853 on the same mechanics as the reference
+    takes as many at the same tolerance (measured: 60 541 against 60 001 on cycloidal-v0.01 at
+    3e-13), so the reference's estimate at Pinocchio's tolerance."""
+    from feeddrive_mj.engines.pinocchio import RTOL
+
+    refuse_servo(scenario, "engine pinocchio")  # before anything runs: the ideal drive only
+    rtol = scenario.simulation.rtol if scenario.simulation.rtol is not None else RTOL
+    return Cost(PINOCCHIO_FEV, _dop853_fev(scenario, rtol), "Pinocchio right-hand sides")

@@ -50,13 +50,15 @@ SYMBOLS: dict[str, str] = {
 # --------------------------------------------------------------------------------------------
 
 #: An engine's style key (its registry entry's ``style``: ``judge``, ``variant``,
-#: ``simulator``) -> line properties, in drawing order (bottom to top). A simulator is a thin
-#: solid line over the judging reference's thicker one, so agreement shows as one line and
-#: disagreement as two. The engine's label is its registry label.
+#: ``simulator``, ``check``) -> line properties, in drawing order (bottom to top). A simulator
+#: is a thin solid line over the judging reference's thicker one, so agreement shows as one
+#: line and disagreement as two; the second rigid-body library (``check``, Pinocchio) a dotted
+#: line over both. The engine's label is its registry label.
 ENGINE_STYLE: dict[str, dict[str, Any]] = {
     "judge": dict(color="0.25", lw=2.6, alpha=0.55),
     "variant": dict(color="tab:orange", lw=1.4, ls="--"),
     "simulator": dict(color="tab:blue", lw=0.9),
+    "check": dict(color="tab:green", lw=1.1, ls=":"),
 }
 
 
@@ -117,7 +119,10 @@ FIGURE_ENGINE_LEGEND: dict[str, dict[str, Any]] = {
     "simulator": dict(color="0.1", lw=0.8),
 }
 #: Extra marker of an engine's line in the frequency map, by style key.
-MODE_MAP_MARKERS: dict[str, dict[str, Any]] = {"simulator": dict(marker=".", ms=3.0)}
+MODE_MAP_MARKERS: dict[str, dict[str, Any]] = {
+    "simulator": dict(marker=".", ms=3.0),
+    "check": dict(marker="x", ms=3.0),
+}
 #: Matplotlib dash patterns for the paper's line styles.
 FIGURE_DASHES: dict[str, Any] = {
     "solid": "-",
@@ -153,6 +158,7 @@ SWEEP_ENGINE_STYLE: dict[str, dict[str, Any]] = {
     "judge": dict(color="0.3", marker="o", ms=7, alpha=0.5),
     "variant": dict(color="tab:orange", marker="s", ms=4),
     "simulator": dict(color="tab:blue", marker="x", ms=5),
+    "check": dict(color="tab:green", marker="+", ms=6),
 }
 #: Line of a fitted power law.
 SWEEP_FIT_LINE: dict[str, Any] = dict(lw=0.9, ls="--")
