@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pytest
 
+from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.contract import SIGNALS
 from feeddrive_mj.inputs.presets import PRESETS, PROGRAM_PRESETS, SERVO_PRESETS
@@ -121,6 +122,10 @@ SCENARIOS = {
     **{n: preset(n) for n in PRESETS if n not in (*PROGRAM_PRESETS, *SERVO_PRESETS)},
     **UNLIKE,
 }
+#: The third engine when its extra is installed (CI installs it): Pinocchio's reading of the MJCF
+#: file, held to the same thresholds against the corrected reference and against MuJoCo.
+THIRD = [e for e in engines.installed() if e == "pinocchio"]
+THREE_WAY = [(e, against) for e in THIRD for against in ("reference:corrected", "mujoco")]
 #: The default tier's scenarios: a paper preset and the scenario of the worst measured NRMSE
 #: (N on off-centre-a-ne-b), the two shortest runs of their kind; the slow tier runs the rest.
 FAST = ("cycloidal-v0.04", "off-centre-a-ne-b")
@@ -142,6 +147,13 @@ def fast_results():
 def slow_results():
     """Every other scenario on MuJoCo and the corrected reference, over two processes."""
     return _run([n for n in SCENARIOS if n not in FAST])
+
+
+@pytest.fixture(scope="module")
+def third_results():
+    """Every scenario on the third engine, over two processes."""
+    runs = run_many(SCENARIOS.values(), THIRD, workers=2)
+    return {name: run.responses for name, run in zip(SCENARIOS, runs, strict=True)}
 
 
 @pytest.fixture
@@ -201,3 +213,34 @@ def test_signals_are_finite_and_on_one_grid(res, name: str) -> None:
     for sig, x in res.mujoco.signals.items():
         assert np.all(np.isfinite(x)), f"{name}: MuJoCo {sig} not finite"
     assert math.isclose(res.mujoco.time[-1], res.scenario.simulation.t_end, rel_tol=1e-12)
+
+
+# The first of these sets up the Pinocchio runs (about a minute of CPU time over two workers on
+# an idle machine; 312 s of wall time on the 2-core machine shared by seven jobs, past the
+# suite's 300 s): 900 s keeps the guard against a hung run.
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
+@pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.slow
+def test_three_way_agreement(third_results, res, name: str, pair: tuple[str, str]) -> None:
+    """Pinocchio against the corrected reference and against MuJoCo: every contract signal to
+    NRMSE_TOL, the h1 peaks to PEAK_H1_TOL, its own tracking to TRACK_TOL and its equilibria to
+    EQ_TOL, as MuJoCo against the reference (measured: <= 3.9e-7, N against MuJoCo on
+    off-centre-a-ne-b, MuJoCo's step error)."""
+    sc = res.scenario
+    responses = {**res.responses, **third_results[name]}
+    engine, against = pair
+    resp, other = responses[engine], responses[against]
+    agree = agreement(resp, other, sc)
+    for sig in COMPARED:
+        err = agree[sig]["nrmse"]
+        assert err is not None and err <= NRMSE_TOL, f"{name}: {sig} {err}"
+    for window, err in agree["h1"]["peak_error"].items():
+        assert err <= PEAK_H1_TOL, f"{name}: peak h1 ({window}) differs by {err:.2e}"
+    track = tracking_error(resp, sc)["max_over_L"]
+    assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"
+    scale = max(abs(v) for k, v in other.equilibrium_start.items() if k in ("h1", "h3"))
+    for which in ("equilibrium_start", "equilibrium_end"):
+        for key in ("h1", "h3", "h5"):
+            a, b = getattr(resp, which)[key], getattr(other, which)[key]
+            assert abs(a - b) <= EQ_TOL * scale, f"{name} {which} {key}: {a} vs {b}"

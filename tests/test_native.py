@@ -68,7 +68,11 @@ def _assert_identical(a: dict, b: dict) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in PRESETS if n not in SERVO_PRESETS])
 def test_every_preset_bit_identical(name: str) -> None:
-    sc = preset(name)  # a shaper given by mode resolved when it loads: one program for both
+    # the whole move and 5 time units after it (the hold and the free vibration run on both
+    # paths; the rest of the preset's window adds nothing to check); a shaper given by mode is
+    # resolved when it loads: both paths run one program
+    sc = preset(name)
+    sc = sc.replace(simulation={"t_end": min(sc.simulation.t_end, sc.program().duration + 5.0)})
     py = stepping.simulate(sc, path="python")
     nat = stepping.simulate(sc, path="native")
     assert (py["info"]["mujoco_path"], nat["info"]["mujoco_path"]) == ("python", "native")

@@ -22,7 +22,7 @@ from feeddrive_reference import compiled
 from feeddrive_reference.integration import ReferenceModel, hold_segments, program_segments
 
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
-from feeddrive_mj.inputs.presets import PRESETS
+from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS
 from feeddrive_mj.runs.executor import map_ordered
 from feeddrive_mj.runs.scenarios import preset
 
@@ -119,10 +119,23 @@ def test_random_states_on_every_piece(variant: str, fixes: frozenset) -> None:
         assert same_bits(nb.state_matrix(0.6), py.state_matrix(0.6))
 
 
+#: Time observed after the move in the every-preset runs: the hold piece and the free vibration
+#: are integrated on both paths, the long decay of the presets' windows adds nothing to check.
+AFTER_MOVE = 5.0
+
+
+def _move_and_after(name: str):
+    """The preset (a shaper given by its mode resolved when it loads: one program for both
+    paths), observed for its whole move and AFTER_MOVE time units after it."""
+    sc = preset(name)
+    t_end = min(sc.simulation.t_end, sc.program().duration + AFTER_MOVE)
+    return sc.replace(simulation={"t_end": t_end})
+
+
 def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     """One preset and variant on both paths: whether everything matches bit for bit."""
     name, variant = item
-    sc = preset(name)  # a shaper given by its mode resolved when it loads: one program for both
+    sc = _move_and_after(name)
     a = reference.simulate(sc, variant, compiled=True, integrator="scipy")
     b = reference.simulate(sc, variant, compiled=False)
     bad = [k for k in SIGNALS if not same_bits(a["signals"][k], b["signals"][k])]
@@ -136,7 +149,9 @@ def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
 @pytest.mark.slow
 @pytest.mark.timeout(900)  # every preset on the pure-Python right-hand side: minutes on 2 cores
 def test_every_preset_run_is_bit_identical() -> None:
-    items = [(name, v) for name in PRESETS for v in reference.VARIANTS]
+    # a servo drive runs on the corrected equations only
+    items = [(name, v) for name in PRESETS for v in reference.VARIANTS
+             if name not in SERVO_PRESETS or v == "corrected"]  # fmt: skip
     for name, variant, ok, bad in map_ordered(_run_both, items, 2):
         assert ok, f"{name} {variant}: info rhs/nfev differ between the paths"
         assert not bad, f"{name} {variant}: signals differ between the paths: {bad}"

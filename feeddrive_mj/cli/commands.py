@@ -95,6 +95,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         workers=args.workers,
         sensitivity=not args.no_sensitivity,
         publish=args.publish,
+        engines=args.engines,
     )
     print(f"report: {report}")
     return 0
@@ -111,6 +112,10 @@ def cmd_video(args: argparse.Namespace) -> int:
     options = VideoOptions(
         magnify=args.magnify, fps=args.fps, size=args.size, speed=args.speed, camera=args.camera
     )
+    if args.engines is not None and (args.compare or args.mode is not None or args.at is not None):
+        from feeddrive_mj.checks import ScenarioError
+
+        raise ScenarioError("engines: for the run video only (not with --compare or --mode)")
     if args.compare:
         if args.mode is not None or args.at is not None:
             from feeddrive_mj.checks import ScenarioError
@@ -126,7 +131,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
     refuse_servo(scenario, "feeddrive video")  # before the run
-    result = run(scenario, budget=args.budget, progress=True)
+    result = run(scenario, engines=args.engines, budget=args.budget, progress=True)
     facts = render_video(result, args.out, options)
     print(
         f"wrote {facts['path']} ({facts['frames']} frames, "
