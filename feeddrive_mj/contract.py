@@ -15,14 +15,62 @@ Every signal is in the paper's frame (x right, y down, angles from x toward y) a
 scenario's units. ``s, v, a`` are the engine's own (MuJoCo reports its slider joint), so the
 tracking error ``|s - s_program|`` is measurable.
 
+The names every engine, the analysis and the inputs share are defined here once and derived
+everywhere else: the machine's fields (:data:`MACHINE_FIELDS`, which
+:class:`feeddrive_mj.inputs.Machine` and the reference's ``Parameters`` are built from), the five
+deflection coordinates (:data:`COORDINATES`), the ten states (:data:`STATES`) and the signals.
+
 Imports the standard library and numpy only.
 """
 
 from __future__ import annotations
 
+import sys
 from typing import Any, Protocol, TypedDict
 
 import numpy as np
+
+#: Machine keys, their meaning, dimension and the check applied. ``pos``: finite and > 0;
+#: ``nonneg``: finite and >= 0; ``real``: any finite number.
+MACHINE_FIELDS: dict[str, tuple[str, str, str]] = {
+    "m": ("mass of the base (supporting structure)", "mass", "pos"),
+    "M": ("mass of the table", "mass", "pos"),
+    "L": ("length of the base", "length", "pos"),
+    "a": (
+        "distance from the table's left end A to its mass centre P, along the table",
+        "length",
+        "pos",
+    ),
+    "b": ("distance from P to the table's right end, along the table", "length", "pos"),
+    "c": (
+        "distance from A to the cutting point, along the table (0 <= c <= l)",
+        "length",
+        "nonneg",
+    ),
+    "H": ("height of P above the guideway line", "length", "nonneg"),
+    "H_P": ("distance of the ball-screw nut below P (the paper's arm h_P)", "length", "nonneg"),
+    "H_W": ("height of the cutting point above P", "length", "nonneg"),
+    "I_B": ("moment of inertia of the base about its mass centre Q", "mass*length^2", "pos"),
+    "I_M": ("moment of inertia of the table about P", "mass*length^2", "pos"),
+    "k1": ("stiffness of each guideway interface", "force/length", "pos"),
+    "k2": ("stiffness of each vertical base support", "force/length", "pos"),
+    "k3": ("stiffness of the horizontal base support", "force/length", "pos"),
+    "c1": ("damping of each guideway interface", "force*time/length", "nonneg"),
+    "c2": ("damping of each vertical base support", "force*time/length", "nonneg"),
+    "c3": ("damping of the horizontal base support", "force*time/length", "nonneg"),
+    "mu": ("friction coefficient of the guideway", "-", "nonneg"),
+    "g": ("gravitational acceleration, along +y (down)", "length/time^2", "nonneg"),
+}
+
+#: The five deflection coordinates of the machine (paper frame): the table's normal
+#: displacement h1, the base's vertical h3 and horizontal h5, the table's and the base's
+#: rotations. The order of the states and of the CSV columns.
+COORDINATES: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B")
+#: The ten states: the coordinates, then their rates (``<name>_dot``).
+STATES: tuple[str, ...] = (*COORDINATES, *(f"{c}_dot" for c in COORDINATES))
+#: Relative tolerances an engine with an adaptive integrator honours (SciPy's solve_ivp
+#: silently raises an rtol below 100 eps to 100 eps; above 1e-3 the agreement checks are void).
+RTOL_RANGE = (100 * sys.float_info.epsilon, 1e-3)
 
 #: Signal name -> (description, dimension). Dimensions become the scenario's unit labels in
 #: :func:`feeddrive_mj.results.unit_label`. The order is the CSV column order.
@@ -34,7 +82,7 @@ SIGNALS: dict[str, tuple[str, str]] = {
     "h3": ("vertical displacement of D, + down", "length"),
     "h5": ("horizontal displacement of D, + right", "length"),
     "theta_M": ("table rotation", "rad"),
-    "theta_B": ("base rotation", "rad"),
+    "theta_B": ("base rotation", "rad"),  # the COORDINATES, then the loads and the rates
     "f_P": ("ball-screw thrust along x", "force"),
     "N": ("normal load on the guideway, f1+f2+f3+f4", "force"),
     "h1_dot": ("rate of h1", "length/time"),
@@ -45,10 +93,31 @@ SIGNALS: dict[str, tuple[str, str]] = {
 }
 
 #: Signals with a static equilibrium value (the deflections and the loads).
-EQUILIBRIUM_KEYS: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N")
+EQUILIBRIUM_KEYS: tuple[str, ...] = (*COORDINATES, "f_P", "N")
 
-#: The five free coordinates of the linearized machine, in the order of mode shapes.
+#: The five free coordinates of the linearized machine, in the order of mode shapes (the base's
+#: first, as the modes' labels read): :data:`COORDINATES` reordered.
 MODE_COORDINATES: tuple[str, ...] = ("h5", "h3", "theta_B", "h1", "theta_M")
+if sorted(MODE_COORDINATES) != sorted(COORDINATES):  # pragma: no cover - a programming error
+    raise RuntimeError("contract: MODE_COORDINATES must reorder COORDINATES")
+if list(SIGNALS) != ["s", "v", "a", *COORDINATES, "f_P", "N", *STATES[5:]]:  # pragma: no cover
+    raise RuntimeError("contract: SIGNALS must list s, v, a, the states and the loads in order")
+
+
+class ScenarioLike(Protocol):
+    """What an engine reads of a scenario (:class:`feeddrive_mj.inputs.Scenario` is one): the
+    machine (:data:`MACHINE_FIELDS`), the cutting force, the motion, the simulation settings,
+    the program (:mod:`feeddrive_mj.motion`) and the output grid."""
+
+    name: str
+    machine: Any
+    cutting: Any
+    motion: Any
+    simulation: Any
+
+    def program(self) -> Any: ...
+
+    def times(self) -> np.ndarray: ...
 
 
 class EngineOutput(TypedDict):

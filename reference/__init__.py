@@ -95,9 +95,13 @@ from feeddrive_reference.linear import linear_systems
 from feeddrive_reference.segments import Segment, hold_segments, program_segments
 
 # SIGNALS and EQUILIBRIUM_KEYS are the contract's (one definition), re-exported for callers.
-from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS, EngineOutput
-from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.inputs.validate import RTOL_RANGE
+from feeddrive_mj.contract import (
+    EQUILIBRIUM_KEYS,
+    RTOL_RANGE,
+    SIGNALS,
+    EngineOutput,
+)
+from feeddrive_mj.contract import ScenarioLike as Scenario
 
 __all__ = [
     "ALL_FIXES",
@@ -271,17 +275,8 @@ def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, n
         "s": s,
         "v": v,
         "a": a,
-        "h1": Y[0],
-        "h3": Y[1],
-        "h5": Y[2],
-        "theta_M": Y[3],
-        "theta_B": Y[4],
+        **dict(zip(STATE_NAMES, Y, strict=True)),
         "f_P": np.asarray(out[5], dtype=float),
         "N": np.asarray(out[6], dtype=float),
-        "h1_dot": Y[5],
-        "h3_dot": Y[6],
-        "h5_dot": Y[7],
-        "theta_M_dot": Y[8],
-        "theta_B_dot": Y[9],
     }
     return {k: np.ascontiguousarray(sig[k], dtype=float) for k in SIGNALS}

@@ -15,78 +15,60 @@ f_P linearly, eq 15 does not hold it at all). :func:`corrected` is docs/derivati
 
 Both functions take the state as a sequence of 10 (see :data:`STATE_NAMES`) and work on floats
 (``tr=math``, the integrator's fast path) and on arrays of shape (10, n) alike (``tr=numpy``,
-the outputs on the whole grid). Imports the standard library and the scenario only.
+the outputs on the whole grid). Imports the standard library and :mod:`feeddrive_mj.contract`
+(the machine's fields and the states) only.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Set
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 from types import ModuleType
 from typing import Any
 
-from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.contract import MACHINE_FIELDS, STATES, ScenarioLike
 
-#: Names of the state components, in order (paper frame, scenario units).
-STATE_NAMES = (
-    "h1",
-    "h3",
-    "h5",
-    "theta_M",
-    "theta_B",
-    "h1_dot",
-    "h3_dot",
-    "h5_dot",
-    "theta_M_dot",
-    "theta_B_dot",
-)
+#: Names of the state components, in order (paper frame, scenario units):
+#: :data:`feeddrive_mj.contract.STATES`.
+STATE_NAMES = STATES
 
 #: What the equations return: ``(h1'', h3'', h5'', theta_M'', theta_B'', f_P, N)``.
 Solved = tuple[Any, Any, Any, Any, Any, Any, Any]
 
 
-@dataclass(frozen=True, slots=True)
-class Parameters:
-    """The machine and cutting force as plain floats, in the paper's symbols (scenario units).
+def _parameter_names() -> list[str]:
+    """The machine's fields (:data:`feeddrive_mj.contract.MACHINE_FIELDS`, in order) with the
+    table length ``l`` after ``b``, then the cutting force."""
+    names = []
+    for key in MACHINE_FIELDS:
+        names.append(key)
+        if key == "b":
+            names.append("l")
+    return [*names, "f_cx", "f_cy"]
 
-    ``l = a + b`` is the table length; the rest are :class:`feeddrive_mj.inputs.Machine`'s
-    fields and the cutting force ``f_cx`` (toward -x), ``f_cy`` (toward +y, down).
-    """
 
-    m: float
-    M: float
-    L: float
-    a: float
-    b: float
-    l: float
-    c: float
-    H: float
-    H_P: float
-    H_W: float
-    I_B: float
-    I_M: float
-    k1: float
-    k2: float
-    k3: float
-    c1: float
-    c2: float
-    c3: float
-    mu: float
-    g: float
-    f_cx: float
-    f_cy: float
+def _from_scenario(cls: type, scenario: ScenarioLike) -> Any:
+    """The scenario's machine and cutting force."""
+    mc = scenario.machine
+    values = {k: getattr(mc, k) for k in MACHINE_FIELDS}
+    return cls(**values, l=mc.a + mc.b, f_cx=scenario.cutting.f_cx, f_cy=scenario.cutting.f_cy)
 
-    @classmethod
-    def from_scenario(cls, scenario: Scenario) -> Parameters:
-        """The scenario's machine and cutting force."""
-        mc = scenario.machine
-        return cls(
-            m=mc.m, M=mc.M, L=mc.L, a=mc.a, b=mc.b, l=mc.a + mc.b, c=mc.c,
-            H=mc.H, H_P=mc.H_P, H_W=mc.H_W, I_B=mc.I_B, I_M=mc.I_M,
-            k1=mc.k1, k2=mc.k2, k3=mc.k3, c1=mc.c1, c2=mc.c2, c3=mc.c3, mu=mc.mu, g=mc.g,
-            f_cx=scenario.cutting.f_cx, f_cy=scenario.cutting.f_cy,
-        )  # fmt: skip
+
+#: The machine and cutting force as plain floats, in the paper's symbols (scenario units): one
+#: field per machine key, ``l = a + b`` (the table length) and the cutting force ``f_cx``
+#: (toward -x), ``f_cy`` (toward +y, down). ``Parameters.from_scenario(scenario)`` builds one.
+Parameters = make_dataclass(
+    "Parameters",
+    [(name, float) for name in _parameter_names()],
+    frozen=True,
+    slots=True,
+    namespace={"from_scenario": classmethod(_from_scenario), "__module__": __name__},
+)
+Parameters.__doc__ = (
+    "The machine (feeddrive_mj.contract.MACHINE_FIELDS), l = a + b and the cutting force "
+    "f_cx, f_cy, as plain floats (scenario units)."
+)
 
 
 def table_solve(mass, inertia, cx1, cx2, cy1, cy2, arm, rx, ry, rr):

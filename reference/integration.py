@@ -13,7 +13,7 @@ State vector (paper frame, scenario units; :data:`~feeddrive_reference.equations
 
     y = (h1, h3, h5, theta_M, theta_B, h1', h3', h5', theta_M', theta_B')
 
-Imports numpy, scipy, the scenario, the segments and :mod:`feeddrive_mj.analysis.linear`.
+Imports numpy, scipy, the contract, the segments and :mod:`feeddrive_mj.linearization`.
 """
 
 from __future__ import annotations
@@ -37,8 +37,9 @@ from feeddrive_reference.segments import (
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
-from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
-from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.contract import COORDINATES
+from feeddrive_mj.contract import ScenarioLike as Scenario
+from feeddrive_mj.linearization import central_jacobian, modes_from_state_matrix
 
 __all__ = [
     "DEFAULT_RTOL",
@@ -360,7 +361,7 @@ class ReferenceModel:
         """Static equilibrium at ``s`` [length]: h1, h3, h5, theta_M, theta_B, f_P, N."""
         y = self.static_state(s)
         out = self.solve(y.tolist(), float(s), 0.0, 0.0, 0.0, math)
-        keys = ("h1", "h3", "h5", "theta_M", "theta_B")
+        keys = COORDINATES
         res = {k: float(v) for k, v in zip(keys, y[:5], strict=True)}
         res["f_P"] = float(out[5])
         res["N"] = float(out[6])
@@ -384,6 +385,6 @@ class ReferenceModel:
             ``frequency``: undamped natural frequency ``|lambda|`` [rad/time];
             ``damped_frequency``: ``Im lambda`` [rad/time]; ``damping_ratio``:
             ``-Re lambda / |lambda|`` [-]. One entry per complex-conjugate pair
-            (:func:`feeddrive_mj.analysis.linear.modes_from_state_matrix`).
+            (:func:`feeddrive_mj.linearization.modes_from_state_matrix`).
         """
         return modes_from_state_matrix(self.state_matrix(s))

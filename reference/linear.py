@@ -24,14 +24,13 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
-from feeddrive_reference.equations import STATE_NAMES, Parameters
+from feeddrive_reference.equations import Parameters
 from feeddrive_reference.integration import ReferenceModel, hold_segments
 
-from feeddrive_mj.contract import LinearSystem
-from feeddrive_mj.inputs.scenario import Cutting, Scenario
+from feeddrive_mj.contract import COORDINATES, LinearSystem
+from feeddrive_mj.contract import ScenarioLike as Scenario
 
-#: The reference's position coordinates, in state order.
-COORDINATES = tuple(STATE_NAMES[:5])
+#: The reference's position coordinates are the contract's COORDINATES, in state order.
 
 
 def cutting_point(p: Parameters, y: np.ndarray, s: float) -> tuple[float, float]:
@@ -97,7 +96,7 @@ def linear_system(model: ReferenceModel, s: float) -> LinearSystem:
     held = hold_segments(s)[0]
 
     def rhs_with(f_cy: float) -> np.ndarray:
-        cut = Cutting(f_cx=sc.cutting.f_cx, f_cy=f_cy)
+        cut = dataclasses.replace(sc.cutting, f_cy=f_cy)
         other = ReferenceModel(dataclasses.replace(sc, cutting=cut), model.variant, model.fixes)
         return other.rhs(0.0, y0, held)
 

@@ -31,11 +31,15 @@ import numpy as np
 
 from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import nrmse
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
 from feeddrive_mj.runs.executor import map_ordered
 
 #: Signals kept from each run (the rest are not scored).
-KEPT = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
+KEPT = (*COORDINATES, "f_P")
+#: The study's labels that are engines of the registry (the others are fix sets of the
+#: as-printed reference, run directly).
+REGISTERED = {"mujoco": "mujoco", "corrected": "reference:corrected"}
 #: Signals of the attribution tables.
 SCORED = ("h1", "theta_M", "f_P")
 #: Presets of the short summary table (docs/errata.md, main table).
@@ -78,9 +82,8 @@ def run_job(job: tuple[str, str, frozenset[str]]) -> tuple[str, str, dict[str, n
     name, label, fixes = job
     sc = preset(name)
     t0 = time.perf_counter()
-    if label in ("mujoco", "corrected"):
-        engine = "mujoco" if label == "mujoco" else "reference:corrected"
-        out = engines.get(engine).simulate(sc)
+    if label in REGISTERED:
+        out = engines.get(REGISTERED[label]).simulate(sc)
     else:  # the registry's engines take no fixes: the reference itself
         out = reference.simulate(sc, "as-printed", fixes=fixes)
     sig = {k: np.asarray(out["signals"][k], dtype=float) for k in KEPT}
@@ -148,7 +151,7 @@ def collect(
         jobs.append((name, "corrected", frozenset()))
         jobs += [(name, label, fixes) for label, fixes in configurations()]
     # longest first (MuJoCo), so the pool does not end on one long job
-    jobs.sort(key=lambda j: j[1] != "mujoco")
+    jobs.sort(key=lambda j: engines.spec(REGISTERED.get(j[1], "reference:as-printed")).pool_order)
     runs: dict[tuple[str, str], dict[str, np.ndarray]] = {}
     cpu = 0.0
     for name, label, sig, dt in map_ordered(run_job, jobs, workers):

@@ -56,8 +56,8 @@ def test_statics_and_modes(engine_run) -> None:
 
 def test_linear_systems(engine_run) -> None:
     """The engine's own linear system at a position: shapes, its equilibrium, its modes."""
-    from feeddrive_mj.analysis.linear import modes_from_state_matrix
     from feeddrive_mj.analysis.modes import position_map, static_compliance
+    from feeddrive_mj.linearization import modes_from_state_matrix
 
     engine, out = engine_run
     (system,) = engine.linear_systems(SHORT, [SHORT.motion.s_end])

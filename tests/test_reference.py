@@ -16,7 +16,6 @@ from pathlib import Path
 import feeddrive_reference as reference
 import numpy as np
 import pytest
-from feeddrive_reference.convergence import rk4_integrate
 from feeddrive_reference.integration import ReferenceModel, hold_segments, program_segments
 
 from feeddrive_mj.analysis.metrics import nrmse
@@ -24,6 +23,18 @@ from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
 from feeddrive_mj.inputs.presets import preset
 
 REFERENCE_DIR = Path(reference.__file__).resolve().parent
+
+
+def _rk4_integrate(*args, **kw):
+    """The study's fixed-step RK4 (scripts/reference_convergence.py, not in the wheel)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "reference_convergence.py"
+    spec = importlib.util.spec_from_file_location("scripts_reference_convergence", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.rk4_integrate(*args, **kw)
+
 
 # ---------------------------------------------------------------------------------------------
 # Tolerances (each with its reason)
@@ -185,15 +196,22 @@ def test_variants_differ(runs):
 
 
 #: What the reference may import (docs/architecture.md, layer order): the standard library,
-#: numpy, scipy, numba (the compiled right-hand side), itself and these rooms of feeddrive_mj.
-ALLOWED_FEEDDRIVE = ("contract", "inputs", "motion", "analysis")
+#: numpy, scipy, numba (the compiled right-hand side), itself and these modules of
+#: feeddrive_mj: the engine contract, the motion protocol it integrates and the shared
+#: central differences (the motion room itself loads feeddrive_mj.checks).
+ALLOWED_FEEDDRIVE = ("contract", "motion", "linearization")
 FORBIDDEN_AT_RUNTIME = (
     "mujoco",
     "matplotlib",
+    "feeddrive_mj.inputs",
+    "feeddrive_mj.analysis",
+    "feeddrive_mj.results",
     "feeddrive_mj.engines",
     "feeddrive_mj.runs",
     "feeddrive_mj.viz",
     "feeddrive_mj.paper",
+    "feeddrive_mj.design",
+    "feeddrive_mj.cli",
 )
 
 
@@ -417,7 +435,7 @@ def test_rk4_observed_order():
     ref = model.integrate(y0, t_ref, rtol=1e-13)
     errs = []
     for dt in (0.02, 0.01, 0.005):
-        t, Y = rk4_integrate(model, y0, t_end, dt, every=round(0.04 / dt))
+        t, Y = _rk4_integrate(model, y0, t_end, dt, every=round(0.04 / dt))
         assert np.allclose(t, t_ref, atol=1e-9)
         errs.append(nrmse(Y[0], ref[0]))
     orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]

@@ -14,8 +14,8 @@ import pytest
 from feeddrive_reference.integration import ReferenceModel, program_segments
 from scipy.integrate import simpson
 
-from feeddrive_mj.analysis.linear import central_jacobian
 from feeddrive_mj.inputs.presets import preset
+from feeddrive_mj.linearization import central_jacobian
 
 #: Virtual-work (Lagrange) cross-check with 4th-order finite differences of the positions
 #: (step 1e-3: truncation ~1e-12, rounding ~1e-16/1e-6 = 1e-10 relative): 1e-7 relative.

@@ -29,7 +29,7 @@ from feeddrive_mj.inputs.sections import RK4_STEPS_PER_PERIOD
 from feeddrive_mj.inputs.timescales import PROGRAM_MIN_STEPS
 from feeddrive_mj.inputs.validate import RTOL_RANGE
 from feeddrive_mj.runs import budget, interrupts, output
-from feeddrive_mj.runs.checks import TRACKING_BOUND, RunCheckError, check_result
+from feeddrive_mj.runs.acceptance import TRACKING_BOUND, RunCheckError, check_result
 from feeddrive_mj.runs.result import RunResult
 
 ROOT = Path(__file__).resolve().parents[1]

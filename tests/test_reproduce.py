@@ -1,17 +1,20 @@
 """`feeddrive reproduce`: report numbers, claim verdicts, figures, README block.
 
-The job runs once per test session (real engines, ``sensitivity=False``, ``publish=False`` so
-the source tree is not touched); every other check reads its outputs, or the runs read back
+The job runs once per test session (real engines, ``sensitivity=False``; it never writes
+into the source tree); every other check reads its outputs, or the runs read back
 from its CSV files (:func:`runs`), and recomputes what the report or a figure should hold.
 """
 
 from __future__ import annotations
 
 import copy
+import importlib.util
 import json
 import math
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -22,17 +25,27 @@ from feeddrive_mj.paper import beating, claims, experiments
 from feeddrive_mj.paper import figures as paper_figures
 from feeddrive_mj.paper.experiments import ENGINES, REFERENCES
 from feeddrive_mj.paper.figures import FIGURES, decimate
-from feeddrive_mj.paper.report import (
-    README_BEGIN,
-    README_END,
-    REPORT_SIGNALS,
-    REPORT_WINDOWS,
-    update_readme,
-)
+from feeddrive_mj.paper.report import REPORT_SIGNALS, REPORT_WINDOWS
 from feeddrive_mj.paper.reproduce import linear_modes, sensitivity_study
 from feeddrive_mj.runs.result import RunResult
-from feeddrive_mj.viz.plots import plt
 from feeddrive_mj.viz.style import FIGURE_COLORS, FIGURE_ENGINES, drawn_engines
+
+
+def _script(name: str):
+    """A module of the repository's scripts/ folder (maintainers' scripts, not in the wheel)."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"scripts_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+publish = _script("publish")
+README_BEGIN, README_END, update_readme = (
+    publish.README_BEGIN,
+    publish.README_END,
+    publish.update_readme,
+)
 
 #: report.json numbers vs the same numbers recomputed from the CSV files. The CSVs hold every
 #: float as its shortest round-trip decimal (exact) and JSON stores repr(float) (exact), so
@@ -49,7 +62,7 @@ def job(tmp_path_factory):
     from feeddrive_mj.paper.reproduce import reproduce
 
     out = tmp_path_factory.mktemp("reproduce")
-    md = reproduce(out, sensitivity=False, publish=False)
+    md = reproduce(out, sensitivity=False)
     report = json.loads((out / "report.json").read_text())
     return out, md, report
 

@@ -118,6 +118,28 @@ def test_summary_contents_and_json(tmp_path) -> None:
     assert set(written) == {"reference.csv", "mujoco.csv", "summary.json", "scenario.toml"}
     assert json.loads((tmp_path / "summary.json").read_text())["scenario"] == SC.name
     assert pickle.loads(pickle.dumps(res)).scenario == SC
+    # the folder reads back: the same scenario, signals bit for bit, equilibria, summary
+    back = RunResult.read(tmp_path)
+    assert back.scenario == SC and list(back.responses) == list(res.responses)
+    for name, r in res.responses.items():
+        b = back.responses[name]
+        assert np.array_equal(b.time, r.time)
+        assert all(np.array_equal(b.signals[k], r.signals[k]) for k in r.signals), name
+        assert b.equilibrium_start == r.equilibrium_start and b.info == r.info
+    assert back.summary()["agreement"] == summary["agreement"]
+    agree = back.agreement()
+    pair = agree.pair("mujoco", "reference:corrected")
+    assert pair.nrmse["h1"] == 0.0 and pair.worst_nrmse(["h1", "h3"]) == 0.0
+    assert agree.tracked == "mujoco" and agree.tracking_error["max_abs"] == 0.0
+    with pytest.raises(KeyError, match="was not compared"):
+        agree.pair("reference:corrected", "mujoco")
+
+
+def test_reading_a_folder_that_is_not_a_run_is_one_line(tmp_path) -> None:
+    from feeddrive_mj.checks import ScenarioError
+
+    with pytest.raises(ScenarioError, match="not a run's folder"):
+        RunResult.read(tmp_path)
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path) -> None:
@@ -145,14 +167,18 @@ def test_plots_carry_symbols_and_units() -> None:
     plt.close(fig)
 
 
-def test_failed_figure_save_closes_the_figure(tmp_path) -> None:
-    """save_figure closes the figure even when saving fails, and leaves no file behind."""
+def test_failed_figure_save_clears_the_figure(tmp_path) -> None:
+    """save_figure clears the figure even when saving fails, and leaves no file behind; the
+    figures of viz never enter pyplot's list (nothing there to leak)."""
     import matplotlib.pyplot as plt
 
-    from feeddrive_mj.viz.plots import save_figure
+    from feeddrive_mj.viz.plots import save_figure, subplots
 
-    fig = plt.figure()
+    before = plt.get_fignums()
+    fig, ax = subplots()
+    ax.plot([0, 1], [0, 1])
     with pytest.raises(ValueError):
         save_figure(fig, tmp_path / "f.nosuchformat")
-    assert fig.number not in plt.get_fignums()
+    assert fig.axes == [], "the figure was not cleared"
+    assert plt.get_fignums() == before
     assert list(tmp_path.iterdir()) == []

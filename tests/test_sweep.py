@@ -23,10 +23,10 @@ import pytest
 
 from feeddrive_mj.cli import main
 from feeddrive_mj.inputs.sweep import load_sweep
-from feeddrive_mj.results import Response
 from feeddrive_mj.runs import executor as executor_module
 from feeddrive_mj.runs import sweep as sweep_module
 from feeddrive_mj.runs.executor import map_unordered
+from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.runs.sweep import PointOutcome, PointTask, run_point, run_sweep
 from feeddrive_mj.viz.sweep import plot_sweep_1d, plot_sweep_2d
 
@@ -164,9 +164,8 @@ def test_rerun_skips_finished_runs_and_adds_new_points(tmp_path: Path) -> None:
     # the kept histories are the runs' own: the row's peak is the CSV's
     row = table(out).to_pylist()[0]
     run_dir = out / "runs" / row["run_id"]
-    summary = json.loads((run_dir / "summary.json").read_text())
-    resp = Response.from_csv(run_dir / "reference.csv", REF[0])
-    eq = summary["engines"][REF[0]]["equilibrium_end"]["h1"]
+    resp = RunResult.read(run_dir).responses[REF[0]]
+    eq = resp.equilibrium_end["h1"]
     T = row["move_time"]
     window = (resp.time > T) & (resp.time <= T + 10.0)
     assert float(np.max(np.abs(resp["h1"][window] - eq))) == row["h1_after_stop_10"]

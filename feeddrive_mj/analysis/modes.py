@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.analysis.linear import oscillatory_eigenpairs
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
 from feeddrive_mj.inputs.scenario import Machine, Units
+from feeddrive_mj.linearization import oscillatory_eigenpairs
 
 #: Each mode coordinate's name in words: a mode's label is that of its dominant coordinate.
 COORDINATE_LABELS: dict[str, str] = {

@@ -24,13 +24,14 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from feeddrive_mj.analysis.metrics import WINDOWS, nrmse, peaks
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.results import Response
 
 #: Signals whose peaks per window are columns.
-PEAK_SIGNALS = ("h1", "h3", "h5", "theta_M", "theta_B")
+PEAK_SIGNALS = COORDINATES
 #: Signals whose NRMSE between engines are columns.
-NRMSE_SIGNALS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
+NRMSE_SIGNALS = (*COORDINATES, "f_P")
 
 Row = dict[str, float | None]
 

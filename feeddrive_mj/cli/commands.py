@@ -66,7 +66,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         video=args.video,
         workers=args.workers,
         sensitivity=not args.no_sensitivity,
-        publish=args.publish,
     )
     print(f"report: {report}")
     return 0

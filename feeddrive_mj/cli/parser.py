@@ -139,11 +139,6 @@ def _reproduce(sub) -> None:
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
     _add_workers_arg(p)
     p.add_argument(
-        "--publish",
-        action="store_true",
-        help="also refresh README.md's claims table and docs/figures/ (maintainers)",
-    )
-    p.add_argument(
         "--no-sensitivity",
         action="store_true",
         help="skip the M / mu sensitivity runs of the claims (faster)",

@@ -196,7 +196,7 @@ def _given_section(
 
 
 def _program_facts(candidate: Any) -> dict[str, Any]:
-    from feeddrive_mj.viz.program import facts
+    from feeddrive_mj.motion.sampling import facts
 
     prog = candidate.program()
     f = facts(prog)

@@ -22,21 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from feeddrive_mj.contract import STATES
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: The state, in the reference's order (positions, then rates); every name is an engine signal.
-STATE = (
-    "h1",
-    "h3",
-    "h5",
-    "theta_M",
-    "theta_B",
-    "h1_dot",
-    "h3_dot",
-    "h5_dot",
-    "theta_M_dot",
-    "theta_B_dot",
-)
+STATE = STATES
 
 
 @dataclass(frozen=True)

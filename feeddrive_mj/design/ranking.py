@@ -100,8 +100,8 @@ def against(
 def peak_jerk(program: MotionProgram) -> float:
     """Peak ``|jerk|`` over the move [length/time^3]; ``inf`` where the acceleration jumps (at a
     breakpoint, or from rest at the start), else the peak on the piece samples of
-    :func:`feeddrive_mj.viz.program.facts`."""
-    from feeddrive_mj.viz.program import facts
+    :func:`feeddrive_mj.motion.sampling.facts`."""
+    from feeddrive_mj.motion.sampling import facts
 
     f = facts(program)
     a_start = abs(program.pieces[0].at(program.pieces[0].t0)[2])

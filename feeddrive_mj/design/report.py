@@ -33,10 +33,10 @@ from feeddrive_mj.design.plan import Plan
 from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.motion.sampling import sampled
 from feeddrive_mj.provenance import atomic_write_text
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
 from feeddrive_mj.viz import design_figures
-from feeddrive_mj.viz.program import sampled
 
 #: Programs drawn in programs.png: the best few and the best of the paper's.
 DRAWN_BEST = 3
@@ -163,7 +163,7 @@ def write(
 
 def kinematics(candidate: Candidate) -> dict[str, np.ndarray]:
     """``t, s, v, a, jerk`` of a candidate's program over the move, piece by piece
-    (:func:`feeddrive_mj.viz.program.sampled`)."""
+    (:func:`feeddrive_mj.motion.sampling.sampled`)."""
     prog = candidate.program()
     return sampled(prog, prog.duration)
 

@@ -29,17 +29,21 @@ from dataclasses import dataclass
 
 from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT
 from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.inputs.scenario import Machine, nice_floor
 
 #: Signals whose residual vibration the design ranks (peak |x - x_eq(s_end)| after the stop).
 RANKED = ("h1", "h3", "h5", "theta_M")
 #: Signals a design run keeps in full (for the engines' agreement and the effect diagnostics).
-KEPT = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
+KEPT = (*COORDINATES, "f_P")
 #: The shapers every base program is shaped with; "2-mode" is ZVD on the two dominant modes.
 SHAPERS = ("ZV", "ZVD", "EI", "2-mode")
 
-OUTPUT_POINTS_PER_PERIOD = 40
-RK4_STEPS_PER_PERIOD = 40
+#: Output samples and MuJoCo RK4 steps per fastest uncoupled period of the stiffest machine
+#: the robustness study runs (the module docstring; not the scenario defaults of
+#: ``feeddrive_mj.inputs.sections``, which count per the program's shortest time scale).
+POINTS_PER_STIFFEST_PERIOD = 40
+RK4_STEPS_PER_STIFFEST_PERIOD = 40
 REFERENCE_RTOL = 1e-8
 ROBUSTNESS_RTOL = 1e-6
 WINDOW_PERIODS = 2
@@ -137,8 +141,8 @@ class Numerics:
 def numerics(machine: Machine, slowest_frequency: float, settings: Settings) -> Numerics:
     """The design's numerics for a machine whose slowest mode has this frequency [rad/time]."""
     period = 2.0 * math.pi / (machine.natural_frequency_bound() * settings.stiffest)
-    step = nice_floor(period / OUTPUT_POINTS_PER_PERIOD)
-    substeps = math.ceil(step / (period / RK4_STEPS_PER_PERIOD) - 1e-9)
+    step = nice_floor(period / POINTS_PER_STIFFEST_PERIOD)
+    substeps = math.ceil(step / (period / RK4_STEPS_PER_STIFFEST_PERIOD) - 1e-9)
     window = max(AFTER_STOP_SHORT, WINDOW_PERIODS * 2.0 * math.pi / slowest_frequency)
     return Numerics(step, step / substeps, REFERENCE_RTOL, _nice_ceil(window))
 

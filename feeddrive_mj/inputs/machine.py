@@ -1,49 +1,30 @@
 """The machine: the paper's physical parameters, by symbol, in any consistent units.
 
-Engine-neutral (standard library only). :data:`MACHINE_FIELDS` is the one table of the keys,
-their meaning, dimension and check; :class:`Machine` holds the values.
+Engine-neutral (standard library only). :data:`MACHINE_FIELDS` (defined in
+:mod:`feeddrive_mj.contract`, which the reference reads too) is the one table of the keys, their
+meaning, dimension and check; :class:`Machine` holds the values, one field per key.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 
-#: Machine keys, their meaning, dimension and the check applied. ``pos``: finite and > 0;
-#: ``nonneg``: finite and >= 0; ``real``: any finite number.
-MACHINE_FIELDS: dict[str, tuple[str, str, str]] = {
-    "m": ("mass of the base (supporting structure)", "mass", "pos"),
-    "M": ("mass of the table", "mass", "pos"),
-    "L": ("length of the base", "length", "pos"),
-    "a": (
-        "distance from the table's left end A to its mass centre P, along the table",
-        "length",
-        "pos",
-    ),
-    "b": ("distance from P to the table's right end, along the table", "length", "pos"),
-    "c": (
-        "distance from A to the cutting point, along the table (0 <= c <= l)",
-        "length",
-        "nonneg",
-    ),
-    "H": ("height of P above the guideway line", "length", "nonneg"),
-    "H_P": ("distance of the ball-screw nut below P (the paper's arm h_P)", "length", "nonneg"),
-    "H_W": ("height of the cutting point above P", "length", "nonneg"),
-    "I_B": ("moment of inertia of the base about its mass centre Q", "mass*length^2", "pos"),
-    "I_M": ("moment of inertia of the table about P", "mass*length^2", "pos"),
-    "k1": ("stiffness of each guideway interface", "force/length", "pos"),
-    "k2": ("stiffness of each vertical base support", "force/length", "pos"),
-    "k3": ("stiffness of the horizontal base support", "force/length", "pos"),
-    "c1": ("damping of each guideway interface", "force*time/length", "nonneg"),
-    "c2": ("damping of each vertical base support", "force*time/length", "nonneg"),
-    "c3": ("damping of the horizontal base support", "force*time/length", "nonneg"),
-    "mu": ("friction coefficient of the guideway", "-", "nonneg"),
-    "g": ("gravitational acceleration, along +y (down)", "length/time^2", "nonneg"),
-}
+from feeddrive_mj.contract import MACHINE_FIELDS
+
+__all__ = ["MACHINE_FIELDS", "Machine"]
+
+#: The dataclass of the fields, one float per key of :data:`MACHINE_FIELDS` in its order;
+#: :class:`Machine` adds the derived quantities.
+_MachineFields = make_dataclass(
+    "_MachineFields",
+    [(k, float) for k in MACHINE_FIELDS],
+    frozen=True,
+    namespace={"__module__": __name__},
+)
 
 
-@dataclass(frozen=True)
-class Machine:
+class Machine(_MachineFields):
     """Machine parameters, in the paper's symbols and any consistent units.
 
     Parameters
@@ -77,26 +58,6 @@ class Machine:
     g : float
         Gravitational acceleration, along +y (down) [length/time^2].
     """
-
-    m: float
-    M: float
-    L: float
-    a: float
-    b: float
-    c: float
-    H: float
-    H_P: float
-    H_W: float
-    I_B: float
-    I_M: float
-    k1: float
-    k2: float
-    k3: float
-    c1: float
-    c2: float
-    c3: float
-    mu: float
-    g: float
 
     @property
     def l(self) -> float:  # noqa: E743 - the paper's symbol

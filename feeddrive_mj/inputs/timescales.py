@@ -35,7 +35,7 @@ PIECE_SAMPLES = 257
 #: A user's ``simulation.timestep`` takes at least this many steps per program time scale
 #: (the default takes ``RK4_STEPS_PER_PERIOD``). RK4's tracking error falls as N^-4: measured
 #: 3.4e-6 and 4.2e-6 of the travel at 20 steps per scale (a cycloid, an asymmetric cycloid),
-#: below the bound of :mod:`feeddrive_mj.runs.checks` (docs/reliability.md).
+#: below the bound of :mod:`feeddrive_mj.runs.acceptance` (docs/reliability.md).
 PROGRAM_MIN_STEPS = 20
 #: The largest deflection allowed, as a fraction of L: the estimate of :func:`load_deflection`
 #: before a run, the deflections themselves after it. Beyond the base's own length the model

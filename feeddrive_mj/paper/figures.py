@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
+from feeddrive_mj.viz.plots import provenance_metadata, save_figure, subplots
 from feeddrive_mj.viz.style import (
     FIGURE_COLORS,
     FIGURE_DASHES,
@@ -210,7 +210,7 @@ def _window(resp: Response, T: float, window: str) -> tuple[np.ndarray, np.ndarr
 def draw(spec: FigureSpec, results: Mapping[str, RunResult]) -> Figure:
     """Draw one figure; returns the matplotlib figure."""
     n = len(spec.panels)
-    fig, axes = plt.subplots(1, n, figsize=(7.6 if n == 1 else 11.5, 4.6), squeeze=False)
+    fig, axes = subplots(1, n, figsize=(7.6 if n == 1 else 11.5, 4.6), squeeze=False)
     engines = drawn_engines(sorted({e for r in results.values() for e in r.responses}))
     for ax, (signal, window) in zip(axes[0], spec.panels, strict=True):
         first = None

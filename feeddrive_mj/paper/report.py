@@ -2,7 +2,8 @@
 
 :func:`build_report` assembles the content from the runs, the verdicts and the figures;
 :func:`render_markdown` writes report.md from that content only (so report.md and report.json
-never disagree); :func:`update_readme` rewrites the claims table between the README's markers.
+never disagree); :func:`claims_table` is the claims as a table (the report's summary, and the
+README's block that ``scripts/publish.py`` rewrites).
 What each section means: docs/reproduce.md, "The report".
 """
 
@@ -11,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
@@ -19,7 +19,7 @@ from feeddrive_mj.analysis.metrics import AFTER_STOP_SHORT, agreement, peaks, tr
 from feeddrive_mj.analysis.modes import frequency_ranges
 from feeddrive_mj.inputs.presets import PRESETS
 from feeddrive_mj.paper.experiments import ASSUMPTION_R, ASSUMPTIONS, JUDGED
-from feeddrive_mj.provenance import atomic_write_text, provenance
+from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.modes import ModesResult
 from feeddrive_mj.runs.result import RunResult
 
@@ -32,9 +32,6 @@ WINDOW_TEXT = {
     "after_stop_10": f"just after the stop (T, T+{AFTER_STOP_SHORT:g}]",
     "after_stop": "after the stop (T, t_end]",
 }
-#: The README's claims block.
-README_BEGIN = "<!-- claims:begin -->"
-README_END = "<!-- claims:end -->"
 
 # --------------------------------------------------------------------------------------------
 # report.json
@@ -112,7 +109,7 @@ def build_report(
 
 
 # --------------------------------------------------------------------------------------------
-# The claims table and the README block
+# The claims table
 # --------------------------------------------------------------------------------------------
 
 
@@ -135,40 +132,6 @@ def claims_table(report: Mapping[str, Any]) -> str:
             nums += f"; {engine_registry.spec(sim).label}: {s[sim]}"
         lines.append(f"| {c['claim']} | {c['statement']} | {mark(ref)} | {mark(sim)} | {nums} |")
     return "\n".join(lines) + "\n"
-
-
-def update_readme(report_json: str | Path | Mapping[str, Any], readme_path: str | Path) -> bool:
-    """Rewrite the block between :data:`README_BEGIN` and :data:`README_END` in a README.
-
-    Parameters
-    ----------
-    report_json : path to report.json, or its content
-    readme_path : path of the README
-
-    Returns
-    -------
-    bool
-        False (and the file untouched) if the README or either marker is missing.
-    """
-    if isinstance(report_json, Mapping):
-        report = report_json
-    else:
-        report = json.loads(Path(report_json).read_text(encoding="utf-8"))
-    path = Path(readme_path)
-    if not path.is_file():
-        return False
-    text = path.read_text(encoding="utf-8")
-    i, j = text.find(README_BEGIN), text.find(README_END)
-    if i < 0 or j < i:
-        return False
-    block = (
-        f"{README_BEGIN}\n<!-- written by `feeddrive reproduce --publish` "
-        f"(feeddrive_mj/paper/report.py); do not edit by hand -->\n\n{claims_table(report)}\n"
-    )
-    new = text[:i] + block + text[j:]
-    if new != text:
-        atomic_write_text(path, new)
-    return True
 
 
 # --------------------------------------------------------------------------------------------

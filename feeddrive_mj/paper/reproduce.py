@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -40,14 +39,11 @@ from feeddrive_mj.paper.experiments import (
     sensitivity_scenarios,
 )
 from feeddrive_mj.paper.report import (
-    README_BEGIN,
-    README_END,
     build_report,
     frequency_map_entry,
     render_markdown,
-    update_readme,
 )
-from feeddrive_mj.provenance import REPO_ROOT, atomic_write_text
+from feeddrive_mj.provenance import atomic_write_text
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
 from feeddrive_mj.runs.modes import modes_map
 from feeddrive_mj.runs.result import RunResult
@@ -305,7 +301,6 @@ def reproduce(
     video: bool = False,
     workers: int | None = None,
     sensitivity: bool = True,
-    publish: bool = False,
 ) -> Path:
     """Run the paper's presets, draw its figures, judge its claims and write the report.
 
@@ -319,10 +314,6 @@ def reproduce(
         Worker processes (default: the CPU count).
     sensitivity : bool
         Also run the M / mu sensitivity study (corrected reference only).
-    publish : bool
-        Copy the key figure to docs/figures/ and rewrite the README's claims block (the
-        source tree's, :data:`provenance.REPO_ROOT`).
-
     Returns
     -------
     Path
@@ -349,10 +340,6 @@ def reproduce(
     report_md = atomic_write_text(out / "report.md", render_markdown(report))
     clock.phase("report")
 
-    if publish:
-        publish_docs(report, out, REPO_ROOT)
-        clock.phase("publish")
-
     if video:
         from feeddrive_mj.viz.video.render import render_video
 
@@ -366,19 +353,3 @@ def reproduce(
     phases = ", ".join(f"{name} {dt:.1f} s" for name, dt in clock.phases.items())
     clock.say(f"done: {report_json.name}, {report_md.name} in {out} (phases: {phases})")
     return report_md
-
-
-def publish_docs(report: Mapping[str, Any], out: Path, root: Path) -> None:
-    """Copy the key figure to ``root/docs/figures`` and update ``root/README.md``'s claims."""
-    src = out / "figures" / f"{paper_figures.KEY_FIGURE}.png"
-    dst = root / "docs" / "figures" / f"{paper_figures.KEY_FIGURE}.png"
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_name(f".{dst.name}.part")
-    shutil.copyfile(src, tmp)
-    tmp.replace(dst)
-    if not update_readme(report, root / "README.md"):
-        print(
-            f"README: no {README_BEGIN} ... {README_END} block in {root / 'README.md'}; "
-            "claims table not written",
-            file=sys.stderr,
-        )

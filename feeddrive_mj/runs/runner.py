@@ -15,7 +15,7 @@ from feeddrive_mj.inputs.scenario import Scenario, ScenarioError, load_scenario
 from feeddrive_mj.results import Response
 from feeddrive_mj.runs import budget as budget_mod
 from feeddrive_mj.runs import interrupts
-from feeddrive_mj.runs.checks import check_result
+from feeddrive_mj.runs.acceptance import check_result
 from feeddrive_mj.runs.executor import ExecutorLike, map_unordered
 from feeddrive_mj.runs.jobs import Job, call
 from feeddrive_mj.runs.result import RunResult
@@ -52,7 +52,7 @@ def run(
         default :data:`feeddrive_mj.engines.DEFAULT` (the corrected reference and MuJoCo).
         Read by :func:`feeddrive_mj.engines.select`.
     budget : factor on :data:`feeddrive_mj.runs.budget.BUDGET` (docs/reliability.md)
-    check : apply the checks of :mod:`feeddrive_mj.runs.checks` to the result
+    check : apply the checks of :mod:`feeddrive_mj.runs.acceptance` to the result
     progress : print progress lines to stderr for long runs
 
     Returns
@@ -65,7 +65,7 @@ def run(
     ScenarioError
         Bad input, or a run beyond the budget (before anything runs).
     RunCheckError
-        A finished run that breaks a bound of :mod:`feeddrive_mj.runs.checks`.
+        A finished run that breaks a bound of :mod:`feeddrive_mj.runs.acceptance`.
     """
     sc = resolve_scenario(scenario)
     return run_many([sc], engines, workers=1, budget=budget, check=check, progress=progress)[0]

@@ -19,10 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.patches import Rectangle
 
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.motion.shaper import ShaperSpec, impulses, residual_vibration
-from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
+from feeddrive_mj.viz.plots import provenance_metadata, save_figure, subplots
 from feeddrive_mj.viz.style import (
     DESIGN_ENGINE_MARKERS,
     DESIGN_FLOOR_LINE,
@@ -57,7 +58,7 @@ def ranking_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     e = doc["deciding_engine"]
     names = doc["ranking"][e]
     by_name = {r["name"]: r for r in doc["candidates"]}
-    fig, ax = plt.subplots(figsize=(8.5, 1.2 + 0.2 * len(names)))
+    fig, ax = subplots(figsize=(8.5, 1.2 + 0.2 * len(names)))
     y = np.arange(len(names))[::-1]
     scores = [by_name[n]["engines"][e]["score"] for n in names]
     colors = [DESIGN_SHAPER_COLORS[by_name[n]["shaper"]] for n in names]
@@ -82,9 +83,7 @@ def ranking_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
         "score: residual vibration after the stop / the given program's "
         f"(geometric mean over {', '.join(doc['ranked_signals'])})"
     )
-    handles = [
-        plt.Rectangle((0, 0), 1, 1, color=c, alpha=0.75) for c in DESIGN_SHAPER_COLORS.values()
-    ]
+    handles = [Rectangle((0, 0), 1, 1, color=c, alpha=0.75) for c in DESIGN_SHAPER_COLORS.values()]
     # the best candidates (short bars) are at the top: both legends go there
     leg = ax.legend(
         handles,
@@ -116,7 +115,7 @@ def robustness_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     conds = [c for c in rob["conditions"] if c["kind"] == "frequency"]
     by_name = {r["name"]: r for r in doc["candidates"]}
     bases, shapers = _grid(doc)
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         len(bases),
         len(shapers),
         figsize=(2.1 * len(shapers) + 0.8, 1.45 * len(bases) + 0.9),
@@ -174,7 +173,7 @@ def end_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     conds = [c for c in rob["conditions"] if c["kind"] == "end"]
     names = doc["ranking"][e]
     by_name = {r["name"]: r for r in doc["candidates"]}
-    fig, ax = plt.subplots(figsize=(8.5, 1.2 + 0.2 * len(names)))
+    fig, ax = subplots(figsize=(8.5, 1.2 + 0.2 * len(names)))
     y = np.arange(len(names))[::-1]
     ax.plot(
         [by_name[n]["engines"][e]["score"] for n in names],
@@ -206,7 +205,7 @@ def textbook_figure(doc: Mapping[str, Any], path: str | Path) -> Path:
     mode = doc["modes_at_end"][tb["mode"] - 1]
     w0, z0 = mode["frequency"], mode["damping_ratio"]
     shapers = list(tb["shapers"])
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         1, len(shapers), figsize=(3.6 * len(shapers), 3.4), sharey=True, squeeze=False
     )
     fine = np.linspace(-0.25, 0.25, 201)
@@ -251,7 +250,7 @@ def programs_figure(
     curves: Mapping[str, Mapping[str, np.ndarray]], scenario: Scenario, path: str | Path
 ) -> Path:
     """``programs.png``: s, V, a and the jerk of each program (``curves[name]``: ``t, s, v, a,
-    jerk``, e.g. :func:`feeddrive_mj.viz.program.sampled`)."""
+    jerk``, e.g. :func:`feeddrive_mj.motion.sampling.sampled`)."""
     u = scenario.units
     labels = {
         "s": f"s [{u.length}]",
@@ -259,7 +258,7 @@ def programs_figure(
         "a": f"a [{u.length}/{u.time}$^2$]",
         "jerk": f"jerk [{u.length}/{u.time}$^3$]",
     }
-    fig, axes = plt.subplots(4, 1, figsize=(8.5, 8.0), sharex=True)
+    fig, axes = subplots(4, 1, figsize=(8.5, 8.0), sharex=True)
     for k, (name, c) in enumerate(curves.items()):
         color = DESIGN_PROGRAM_COLORS[k % len(DESIGN_PROGRAM_COLORS)]
         for ax, key in zip(axes, labels, strict=True):

@@ -24,7 +24,7 @@ import numpy as np
 
 from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.inputs.scenario import Machine, Scenario
-from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
+from feeddrive_mj.viz.plots import provenance_metadata, save_figure, subplots
 from feeddrive_mj.viz.style import (
     FIGURE_ENGINE_LEGEND,
     FIGURE_ENGINES,
@@ -98,7 +98,7 @@ def plot_frequency_map(data: ModesData) -> Figure:
     engines = list(data.modes)
     ranges = am.frequency_ranges(data.positions, data.modes[engines[0]], du)
     n = len(ranges)
-    fig, axes = plt.subplots(n, 1, figsize=(8.0, 1.55 * n + 1.1), sharex=True, squeeze=False)
+    fig, axes = subplots(n, 1, figsize=(8.0, 1.55 * n + 1.1), sharex=True, squeeze=False)
     s = np.asarray(data.positions)
     for k, ax in enumerate(axes[:, 0]):
         for e, _, props in _engine_lines(engines):
@@ -196,7 +196,7 @@ def plot_mode_shapes(data: ModesData) -> Figure:
     engines = list(data.shapes)
     where = data.shape_positions()
     n = max(len(data.shapes[e][k]) for e in engines for k in where)
-    fig, axes = plt.subplots(n, 2, figsize=(12.0, 1.2 * n + 1.0), squeeze=False)
+    fig, axes = subplots(n, 2, figsize=(12.0, 1.2 * n + 1.0), squeeze=False)
     for col, (key, s) in enumerate(where.items()):
         fig.text(0.27 + 0.49 * col, 0.94, f"{key} = {s:g} {du.length}", ha="center", fontsize=9)
         for k in range(n):
@@ -234,9 +234,11 @@ def plot_receptance(data: ModesData) -> Figure:
     du = data.units
     f = du.frequency_of(np.asarray(data.omega))
     engines = list(data.frf)
-    cmap = plt.get_cmap(FRF_POSITION_CMAP)
+    from matplotlib import colormaps
+
+    cmap = colormaps[FRF_POSITION_CMAP]
     colors = cmap(np.linspace(*FRF_POSITION_RANGE, max(len(data.frf_positions), 2)))
-    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8.0, 6.2), sharex=True)
+    fig, (ax_m, ax_p) = subplots(2, 1, figsize=(8.0, 6.2), sharex=True)
     for e, _, props in _engine_lines(engines):
         for i, g in enumerate(data.frf[e]):
             gs = np.asarray(g) * du.displacement_factor

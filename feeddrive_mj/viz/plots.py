@@ -1,7 +1,10 @@
-"""Plots of time responses: the engines overlaid (``response.png``).
+"""Plots of time responses: the engines overlaid (``response.png``); the figure helpers of viz.
 
-Uses matplotlib's Agg backend (no display needed). Every axis carries a symbol and a unit.
-The paper's figures are drawn by :mod:`feeddrive_mj.paper.figures`.
+Figures are built as ``matplotlib.figure.Figure`` objects (:func:`subplots`), never through
+pyplot: no backend is chosen or changed (a user's ``MPLBACKEND`` and a notebook's inline
+backend stay as they are), no display is needed, and nothing is left in pyplot's figure list.
+Every axis carries a symbol and a unit. The paper's figures are drawn by
+:mod:`feeddrive_mj.paper.figures`.
 """
 
 from __future__ import annotations
@@ -9,12 +12,9 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure
 
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import AtomicPath, provenance
@@ -28,7 +28,17 @@ from feeddrive_mj.viz.style import (
 )
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+    from matplotlib.axes import Axes
+
+
+def subplots(
+    nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] | None = None, **kw: Any
+) -> tuple[Figure, Any]:
+    """A figure and its axes, as ``pyplot.subplots`` gives them, without pyplot (module
+    docstring); ``kw`` goes to ``Figure.subplots`` (``sharex``, ``squeeze``, ...)."""
+    fig = Figure(figsize=figsize)
+    axes: Axes | Any = fig.subplots(nrows, ncols, **kw)
+    return fig, axes
 
 
 def plot_responses(
@@ -40,9 +50,7 @@ def plot_responses(
     order = drawing_order(responses, ENGINE_STYLE)
     ncols = 2 if len(names) > 1 else 1
     nrows = (len(names) + ncols - 1) // ncols
-    fig, axes = plt.subplots(
-        nrows, ncols, figsize=(11, 2.6 * nrows + 0.8), sharex=True, squeeze=False
-    )
+    fig, axes = subplots(nrows, ncols, figsize=(11, 2.6 * nrows + 0.8), sharex=True, squeeze=False)
     first = responses[order[0]]
     for ax, name in zip(axes.flat, names, strict=False):
         for eng in order:
@@ -72,7 +80,8 @@ def plot_responses(
 def save_figure(
     fig: Figure, path: str | Path, metadata: dict[str, str] | None = None, close: bool = True
 ) -> Path:
-    """Save atomically (temporary name, then rename); close the figure unless ``close=False``."""
+    """Save atomically (temporary name, then rename); clear the figure unless ``close=False``
+    (it is not in pyplot's list, so nothing else holds it)."""
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower()
     meta = dict(metadata or {})
@@ -83,7 +92,7 @@ def save_figure(
             fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
     finally:  # a failed save must not leak the figure either
         if close:
-            plt.close(fig)
+            fig.clear()
     return path
 
 

@@ -10,47 +10,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.engines import resolve
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.motion import MotionProgram
-from feeddrive_mj.viz.plots import plt, provenance_metadata, save_figure
+from feeddrive_mj.motion.sampling import facts, sampled
+from feeddrive_mj.viz.plots import provenance_metadata, save_figure, subplots
 from feeddrive_mj.viz.style import PROGRAM_BREAK_LINE, PROGRAM_LINE
 
 #: Figure formats ``feeddrive program --out`` writes.
 FORMATS = ("png", "svg")
-#: Samples per piece for the curves and the peaks (each piece's ends included).
-SAMPLES_PER_PIECE = 400
-
-
-def sampled(program: MotionProgram, t_end: float) -> dict[str, np.ndarray]:
-    """``t, s, V, a, jerk`` sampled piece by piece on ``[0, t_end]``, each piece from its own
-    formula (both one-sided values at a breakpoint, so the jumps show)."""
-    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "s", "v", "a", "jerk")}
-    for i, piece in enumerate(program.pieces):
-        lo, hi = piece.t0, min(piece.t1, t_end)
-        if hi <= lo:
-            break
-        t = np.linspace(lo, hi, SAMPLES_PER_PIECE)
-        s, v, a = program.evaluate(t, piece=i)
-        for key, x in zip(parts, (t, s, v, a, piece.acceleration_series().jerk(t)), strict=True):
-            parts[key].append(np.broadcast_to(x, t.shape))
-    return {k: np.concatenate(v) for k, v in parts.items()}
-
-
-def facts(program: MotionProgram) -> dict[str, Any]:
-    """Move time, peak speed (the program's), peak |a| and |jerk| (on the piece samples)."""
-    curves = sampled(program, program.duration)
-    return {
-        "profile": program.profile,
-        "move_time": program.duration,
-        "peak_speed": program.v_max,
-        "peak_acceleration": float(np.max(np.abs(curves["a"]))),
-        "peak_jerk": float(np.max(np.abs(curves["jerk"]))),
-        "breakpoints": len(program.breakpoints),
-    }
 
 
 def plot_program(scenario: Scenario):
@@ -66,7 +34,7 @@ def plot_program(scenario: Scenario):
         "a": f"$a_{{Mt}}$ [{units.length}/{units.time}$^2$]",
         "jerk": f"jerk [{units.length}/{units.time}$^3$]",
     }
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, axes = subplots(4, 1, figsize=(9, 9), sharex=True)
     for ax, key in zip(axes, labels, strict=True):
         ax.plot(curves["t"], curves[key], **PROGRAM_LINE)
         for tb in program.breakpoints:

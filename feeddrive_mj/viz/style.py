@@ -12,12 +12,13 @@ from __future__ import annotations
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.results import Response
 
 RGB = tuple[float, float, float]
 
 #: Signals of ``response.png`` and :meth:`feeddrive_mj.runs.RunResult.plot`, in axis order.
-PLOT_SIGNALS = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P")
+PLOT_SIGNALS = (*COORDINATES, "f_P")
 
 #: Symbols for axis labels (matplotlib mathtext).
 SYMBOLS: dict[str, str] = {

@@ -16,17 +16,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import matplotlib
+import numpy as np
+from matplotlib.colors import LogNorm, Normalize
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import LogNorm, Normalize  # noqa: E402
-
-from feeddrive_mj.analysis.powerlaw import fit_power_law, spans_decades, usable  # noqa: E402
-from feeddrive_mj.analysis.rows import peak_columns  # noqa: E402
-from feeddrive_mj.viz.plots import provenance_metadata, save_figure  # noqa: E402
-from feeddrive_mj.viz.style import (  # noqa: E402
+from feeddrive_mj.analysis.powerlaw import fit_power_law, spans_decades, usable
+from feeddrive_mj.analysis.rows import peak_columns
+from feeddrive_mj.viz.plots import provenance_metadata, save_figure, subplots
+from feeddrive_mj.viz.style import (
     SWEEP_CMAP,
     SWEEP_COLUMNS,
     SWEEP_ENGINE_STYLE,
@@ -60,7 +56,7 @@ def _panels(n: int) -> tuple[Figure, np.ndarray]:
     ncols = min(SWEEP_COLUMNS, n)
     nrows = (n + ncols - 1) // ncols
     w, h = SWEEP_PANEL_SIZE
-    fig, axes = plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows + 0.6), squeeze=False)
+    fig, axes = subplots(nrows, ncols, figsize=(w * ncols, h * nrows + 0.6), squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     return fig, axes

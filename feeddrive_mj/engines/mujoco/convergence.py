@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 from feeddrive_mj.analysis.metrics import nrmse
+from feeddrive_mj.contract import EQUILIBRIUM_KEYS
 from feeddrive_mj.engines.mujoco.stepping import simulate
 from feeddrive_mj.inputs.scenario import Scenario
 
@@ -13,7 +14,7 @@ from feeddrive_mj.inputs.scenario import Scenario
 def convergence_study(
     scenario: Scenario,
     substeps: tuple[int, ...] = (1, 2, 4, 8, 16, 32),
-    signals: tuple[str, ...] = ("h1", "h3", "h5", "theta_M", "theta_B", "f_P", "N"),
+    signals: tuple[str, ...] = EQUILIBRIUM_KEYS,
 ) -> dict[str, Any]:
     """Fixed-step RK4 at halving steps; errors against the finest run (Richardson).
 

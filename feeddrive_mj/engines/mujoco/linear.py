@@ -41,11 +41,11 @@ from collections.abc import Iterable
 import mujoco
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
 from feeddrive_mj.engines.mujoco.model import build_model
 from feeddrive_mj.engines.mujoco.physics import FeedDrive
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.linearization import central_jacobian
 
 #: The free coordinates with the table held (all joints but ``s``), in state order.
 COORDINATES = ("h5", "h3", "theta_B", "h1", "phi")

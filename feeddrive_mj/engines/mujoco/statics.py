@@ -6,7 +6,7 @@ coordinates are :data:`~feeddrive_mj.engines.mujoco.engine.FREE_JOINTS`. The mod
 MuJoCo's own linearization with the callback out of the way
 (:mod:`feeddrive_mj.engines.mujoco.linear`). The finite differences and the eigenvalue
 post-processing are the ones shared with the reference engine
-(:mod:`feeddrive_mj.analysis.linear`).
+(:mod:`feeddrive_mj.linearization`).
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian, modes_from_state_matrix
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.engine import FREE_JOINTS, ScenarioEngine
 from feeddrive_mj.engines.mujoco.linear import HeldMachine
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.linearization import central_jacobian, modes_from_state_matrix
 
 
 def equilibrium(engine: ScenarioEngine, s: float, max_iter: int = 12) -> tuple[np.ndarray, float]:
@@ -114,7 +114,7 @@ def linear_modes(scenario: Scenario, s: float) -> list[dict[str, Any]]:
     Returns
     -------
     list of dict
-        :func:`feeddrive_mj.analysis.linear.modes_from_state_matrix`, sorted by frequency:
+        :func:`feeddrive_mj.linearization.modes_from_state_matrix`, sorted by frequency:
         ``frequency``, ``damped_frequency``, ``damping_ratio`` and ``shape`` (``|amplitude|``
         per coordinate of :data:`~feeddrive_mj.engines.mujoco.engine.FREE_JOINTS`, lengths in
         units of L, largest 1; the last key is the joint ``phi``, not the contract's

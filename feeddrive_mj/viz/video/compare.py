@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
@@ -36,7 +37,7 @@ from feeddrive_mj.viz.video.render import PANEL_FRACTION, VideoRenderer
 from feeddrive_mj.viz.video.scene import magnification
 
 #: The deflections drawn as deviations from the equilibrium at s_end (s stays true scale).
-DEVIATED = ("h1", "h3", "h5", "theta_M", "theta_B")
+DEVIATED = COORDINATES
 #: Height of the colour strip that marks each half [fraction of the frame height].
 STRIP_FRACTION = 0.008
 

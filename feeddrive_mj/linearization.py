@@ -1,4 +1,4 @@
-"""Linear analysis shared by both engines: central-difference Jacobians and modes.
+"""Linearization shared by both engines: central-difference Jacobians and modes.
 
 Both engines linearize about a static equilibrium with the table held; this module holds the
 one definition of the finite difference and of the post-processing of the eigenvalues, so the

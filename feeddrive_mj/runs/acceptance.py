@@ -23,7 +23,7 @@ import numpy as np
 
 from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis.metrics import tracking_error
-from feeddrive_mj.contract import SIGNALS
+from feeddrive_mj.contract import COORDINATES, SIGNALS
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.inputs.timescales import DEFLECTION_BOUND
 from feeddrive_mj.results import Response
@@ -40,8 +40,9 @@ TRACKING_BOUND = 1e-5
 #: Largest NRMSE of the deflections, MuJoCo against the corrected reference: the agreement
 #: threshold of docs/convergence.md (the paper's presets: 5e-9 to 3e-8).
 AGREEMENT_BOUND = 1e-4
-#: The deflections, and whether each is an angle (compared as L times the angle).
-DEFLECTIONS = {"h1": False, "h3": False, "h5": False, "theta_M": True, "theta_B": True}
+#: The deflections (the contract's coordinates), and whether each is an angle (compared as L
+#: times the angle).
+DEFLECTIONS = {k: SIGNALS[k][1] == "rad" for k in COORDINATES}
 
 
 class RunCheckError(RuntimeError):

@@ -1,4 +1,5 @@
-"""Convergence study of the reference integrator (docs/convergence-reference.md).
+"""Convergence study of the reference integrator (docs/convergence-reference.md): a study
+script, not part of the installed reference.
 
 Two independent checks of the numerical error of :func:`feeddrive_reference.simulate`:
 
@@ -11,7 +12,7 @@ Errors are NRMSE (:func:`feeddrive_mj.analysis.metrics.nrmse`, the agreement met
 project): RMS of the difference over RMS of the reference's deviation from its t = 0 value;
 ``None`` (shown as ``-``) for a signal the tight run does not move. Run as a script::
 
-    .venv/bin/python -m feeddrive_reference.convergence   # prints the tables (Markdown)
+    .venv/bin/python scripts/reference_convergence.py   # prints the tables (Markdown)
 """
 
 from __future__ import annotations
@@ -24,22 +25,12 @@ from feeddrive_reference.integration import ReferenceModel
 from feeddrive_reference.segments import Segment, program_segments
 
 from feeddrive_mj.analysis.metrics import nrmse
+from feeddrive_mj.contract import STATES as CONTRACT_STATES
 from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.inputs.scenario import Scenario
 
 #: State components scored in the study, with their index in the state vector.
-STATES = {
-    "h1": 0,
-    "h3": 1,
-    "h5": 2,
-    "theta_M": 3,
-    "theta_B": 4,
-    "h1_dot": 5,
-    "h3_dot": 6,
-    "h5_dot": 7,
-    "theta_M_dot": 8,
-    "theta_B_dot": 9,
-}
+STATES = {name: i for i, name in enumerate(CONTRACT_STATES)}
 #: Every signal scored: the states and the signed normal load N (the most sensitive output,
 #: docs/metrics.md).
 SCORED = (*STATES, "N")
