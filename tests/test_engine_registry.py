@@ -112,6 +112,9 @@ def test_the_fake_engine_in_the_modes_map_and_a_sweep(fake, tmp_path: Path) -> N
     assert list(m.agreement()) == [f"{FAKE} vs reference:corrected"]
     assert m.agreement()[f"{FAKE} vs reference:corrected"]["frequency"] == 0.0
     assert m.modes_csv().count(f"{FAKE},") == m.modes_csv().count("reference:corrected,")
+    # one engine per worker process (forked: the registered fake goes with them), same numbers
+    spread = modes_map(sc, positions=[0.2, 0.5], engines=[FAKE, "reference:corrected"], workers=2)
+    assert spread.modes_csv() == m.modes_csv() and spread.frf_csv() == m.frf_csv()
 
     path = tmp_path / "sweep.toml"
     path.write_text(

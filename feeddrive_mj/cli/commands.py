@@ -123,7 +123,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     positions = map_positions(scenario, at=args.at, count=args.positions)
-    result = modes_map(scenario, positions, args.engines)
+    result = modes_map(scenario, positions, args.engines, workers=args.workers or 1)
     written = result.write(args.out)
     print("\n".join(summary_lines(result)))
     print(f"wrote {', '.join(sorted(written))} to {args.out}")

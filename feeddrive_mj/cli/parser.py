@@ -101,10 +101,10 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_workers_arg(p: argparse.ArgumentParser, what: str = "processes") -> None:
-    p.add_argument(
-        "--workers", type=_positive_int, default=None, metavar="N", help=f"{what} (default: cores)"
-    )
+def _add_workers_arg(
+    p: argparse.ArgumentParser, what: str = "worker processes (default: cores)"
+) -> None:
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=what)
 
 
 def _run(sub) -> None:
@@ -189,6 +189,7 @@ def _modes(sub) -> None:
         help="N positions evenly over 0 .. L - l (default 41)",
     )
     _add_engine_args(p)
+    _add_workers_arg(p, "processes, one engine each (default: 1)")
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
 
 

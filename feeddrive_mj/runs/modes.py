@@ -35,6 +35,7 @@ from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text, provenance
+from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
 
 #: Positions of the default map: this many, evenly over the whole allowed range 0 .. L - l.
 DEFAULT_POSITIONS = 41
@@ -233,21 +234,37 @@ class ModesResult:
         return written
 
 
-def _systems(
-    scenario: Scenario, engines: str | Sequence[str] | None, positions: Sequence[float]
-) -> tuple[dict[str, list[LinearSystem]], dict[str, float]]:
-    systems, timings = {}, {}
-    for name in engine_registry.select(engines):
+@dataclass(frozen=True)
+class _Linearize:
+    """Task (picklable): one engine's linear systems at the positions, and its wall time."""
+
+    scenario: Scenario
+    positions: tuple[float, ...]
+
+    def __call__(self, name: str) -> tuple[list[LinearSystem], float]:
         t0 = time.perf_counter()
-        systems[name] = engine_registry.get(name).linear_systems(scenario, positions)
-        timings[name] = time.perf_counter() - t0
-    return systems, timings
+        systems = engine_registry.get(name).linear_systems(self.scenario, self.positions)
+        return systems, time.perf_counter() - t0
+
+
+def _systems(
+    scenario: Scenario,
+    engines: str | Sequence[str] | None,
+    positions: Sequence[float],
+    workers: ExecutorLike = 1,
+) -> tuple[dict[str, list[LinearSystem]], dict[str, float]]:
+    names = engine_registry.select(engines)
+    done = map_ordered(_Linearize(scenario, tuple(positions)), names, workers)
+    return {n: d[0] for n, d in zip(names, done, strict=True)}, {
+        n: d[1] for n, d in zip(names, done, strict=True)
+    }
 
 
 def modes_map(
     scenario: Scenario,
     positions: Sequence[float] | None = None,
     engines: str | Sequence[str] | None = None,
+    workers: ExecutorLike = 1,
 ) -> ModesResult:
     """Each engine's modes at each held position, the shapes at s_start/s_end, the receptance.
 
@@ -260,10 +277,13 @@ def modes_map(
     engines : sequence of str, or names separated by commas
         Registry names (:func:`feeddrive_mj.engines.select`; default the corrected reference
         and MuJoCo).
+    workers : int or executor, optional
+        Where the engines' linearizations run, one engine per job
+        (:func:`feeddrive_mj.runs.executor.map_ordered`); default 1, this process.
     """
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
     ends = (scenario.motion.s_start, scenario.motion.s_end)
-    systems, timings = _systems(scenario, engines, (*pos, *ends))
+    systems, timings = _systems(scenario, engines, (*pos, *ends), workers)
     machine = scenario.machine
     modes, shapes = {}, {}
     for name, sy in systems.items():
