@@ -42,6 +42,9 @@ class RunResult:
     scenario: Scenario
     responses: dict[str, Response]
     timings: dict[str, float] = field(default_factory=dict)
+    #: A servo drive's settling tolerance, a fraction of the travel (``--settle-tolerance``);
+    #: None: :data:`feeddrive_mj.analysis.servo.SETTLE_TOLERANCE`.
+    settle_tolerance: float | None = None
 
     @classmethod
     def read(cls, folder: str | Path) -> RunResult:
@@ -92,7 +95,9 @@ class RunResult:
 
     def summary(self) -> dict[str, Any]:
         """summary.json content: peaks per engine and signal, agreement, parameters, versions."""
-        return summarize(self.scenario, self.responses, *self._compared())
+        return summarize(
+            self.scenario, self.responses, *self._compared(), settle_tolerance=self.settle_tolerance
+        )
 
     def agreement(self) -> Agreement:
         """The engines' agreement: each simulator against each reference and each other

@@ -120,7 +120,8 @@ def run(
     """
     m, d = engine.model, engine.data
     n_out = len(times)
-    rec = np.empty((n_out, m.nq + m.nv + 3))
+    # a servo engine (engines/mujoco/servo.py) records its own columns
+    rec = np.empty((n_out, getattr(engine, "record_width", m.nq + m.nv + 3)))
     if engine.native is not None and not diagnostics:  # the same loop, compiled
         n_steps, n_split, failed = engine.native.run(times, substeps, events or [], rec)
         if failed >= 0:
@@ -133,7 +134,9 @@ def run(
     m.opt.timestep = h
     queue = [*(events or ()), (-1, 0, None, 0)]  # sentinel
     diag = _Diagnostics(engine, n_out) if diagnostics else None
-    record = _recorder(engine, rec, diag)
+    record = (
+        engine.recorder(rec, diag) if hasattr(engine, "recorder") else _recorder(engine, rec, diag)
+    )
     fwd, rk4 = mujoco.mj_forward, mujoco.mj_RungeKutta
     ev, next_step = 0, queue[0][0]
     n_steps = n_split = 0
@@ -335,12 +338,7 @@ def simulate(
             "mujoco_version": mujoco.__version__,
             "mujoco_path": engine.path,
             "model": "physics only (no geoms, drawing tendons, sensors, cameras)",
-            "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
-            "timestep": scenario.timestep(),
-            "substeps": substeps,
-            "output_step": scenario.output_step(),
-            "steps": n_steps,
-            "split_steps": n_split,
+            **step_info(scenario, n_steps, n_split),
             "tracking_error": float(np.max(np.abs(signals["s"] - s_prog)) / L),
             "acceleration_error": float(np.max(np.abs(signals["a"] - a_prog))),
             "equilibrium_residual_start": res_start,
@@ -350,6 +348,18 @@ def simulate(
     if diagnostics:
         out["diagnostics"] = diag
     return out
+
+
+def step_info(scenario: Scenario, n_steps: int, n_split: int) -> dict[str, Any]:
+    """The stepping's part of a run's ``info``: integrator, steps, sub-steps, output step."""
+    return {
+        "integrator": "RK4 (fixed step, stepping onto the program's breakpoints)",
+        "timestep": scenario.timestep(),
+        "substeps": scenario.substeps(),
+        "output_step": scenario.output_step(),
+        "steps": n_steps,
+        "split_steps": n_split,
+    }
 
 
 def free_vibration(
