@@ -15,7 +15,7 @@ import math
 from typing import Any
 
 import numpy as np
-from feeddrive_mj.analysis.linear import central_jacobian
+from feeddrive_mj.linearization import central_jacobian
 from feeddrive_reference import compiled as compiled_rhs
 from feeddrive_reference.integration import (
     ReferenceDivergenceError,

@@ -21,13 +21,13 @@ import sys
 
 import feeddrive_reference as fr
 import numpy as np
-from feeddrive_mj.runs.checks import deflection_nrmse
 
 from feeddrive_mj.analysis.metrics import nrmse, peaks
 from feeddrive_mj.analysis.servo import servo_metrics
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.results import Response
+from feeddrive_mj.runs.acceptance import deflection_nrmse
 
 DEFLECTIONS = ("h1", "h3", "h5")
 

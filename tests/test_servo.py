@@ -13,7 +13,6 @@ import feeddrive_reference as fr
 import mujoco
 import numpy as np
 import pytest
-from feeddrive_mj.runs.checks import RunCheckError, check_result
 from feeddrive_reference.servo_equations import SERVO_STATE_NAMES
 
 from feeddrive_mj.analysis.metrics import nrmse
@@ -27,6 +26,7 @@ from feeddrive_mj.engines.stability import check_stability
 from feeddrive_mj.inputs.presets import SERVO_PRESETS, paper_machine, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.results import Response
+from feeddrive_mj.runs.acceptance import RunCheckError, check_result
 from feeddrive_mj.runs.result import RunResult
 
 #: MuJoCo against the corrected reference, NRMSE per signal: the issue's acceptance threshold.

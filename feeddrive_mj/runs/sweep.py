@@ -14,7 +14,7 @@ Each point goes the way of ``feeddrive run``: its scenario resolved
 (:func:`feeddrive_mj.engines.resolve`), checked against a run's budget before anything runs
 (:func:`plan_sweep`, which also sums the points' estimates and refuses a sweep beyond
 :data:`feeddrive_mj.runs.budget.STUDY_BUDGET`), and its result checked after the run
-(:func:`feeddrive_mj.runs.checks.check_result`): a point that ``run`` would fail is an error row
+(:func:`feeddrive_mj.runs.acceptance.check_result`): a point that ``run`` would fail is an error row
 with run's one-line message.
 """
 
@@ -41,7 +41,7 @@ from feeddrive_mj.inputs.sweep import Sweep, describe
 from feeddrive_mj.provenance import atomic_write_text, provenance
 from feeddrive_mj.results import Response
 from feeddrive_mj.runs import budget as budget_mod
-from feeddrive_mj.runs.checks import check_result
+from feeddrive_mj.runs.acceptance import check_result
 from feeddrive_mj.runs.executor import map_unordered, open_executor
 from feeddrive_mj.runs.jobs import Job
 from feeddrive_mj.runs.result import RunResult

@@ -30,7 +30,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from feeddrive_mj.analysis.linear import central_jacobian
+from feeddrive_mj.linearization import central_jacobian
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.model import SERVO_JOINTS
