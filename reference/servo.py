@@ -15,7 +15,6 @@ import math
 from typing import Any
 
 import numpy as np
-from feeddrive_mj.linearization import central_jacobian
 from feeddrive_reference import compiled as compiled_rhs
 from feeddrive_reference.integration import (
     ReferenceDivergenceError,
@@ -34,6 +33,7 @@ from feeddrive_reference.servo_equations import (
 )
 
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS, EngineOutput
+from feeddrive_mj.linearization import central_jacobian
 
 #: Real part of a closed-loop pole, relative to the largest |pole|, above which the loop is
 #: unstable: a marginal pole of the exact loop sits at 0 to the rounding of the central

@@ -30,7 +30,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from feeddrive_mj.linearization import central_jacobian
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS
 from feeddrive_mj.engines.mujoco.callback import control_callback
 from feeddrive_mj.engines.mujoco.model import SERVO_JOINTS
@@ -41,6 +40,7 @@ from feeddrive_mj.engines.mujoco.stepping import (
     run,
     step_info,
 )
+from feeddrive_mj.linearization import central_jacobian
 from feeddrive_mj.motion.base import hold
 
 #: What the servo path says in ``info["mujoco_path"]`` and why.
