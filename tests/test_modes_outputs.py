@@ -80,7 +80,12 @@ def test_modes_command_writes_the_map(tmp_path: Path) -> None:
         assert (out / f"{stem}.svg").read_text().lstrip().startswith("<?xml"), stem
 
 
-def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys) -> None:
+def test_si_scenario_writes_hertz_and_micrometres(tmp_path: Path, capsys, monkeypatch) -> None:
+    from feeddrive_mj.viz import modes as viz_modes
+
+    # the units of the files are checked here; the figures (most of the command's time) are
+    # test_modes_command_writes_the_map's
+    monkeypatch.setattr(viz_modes, "write_figures", lambda result, out: [])
     out = tmp_path / "si"
     code = cli.main(["modes", "--preset", "si-high-speed-axis", "--at", "0.2,0.45",
                      "--engines", "mujoco", "--out", str(out)])  # fmt: skip
@@ -157,11 +162,12 @@ def test_mode_video_shows_the_mode_periodically(tmp_path: Path, backend: str) ->
         ModeVideoRenderer,
         render_mode_video,
     )
+    from feeddrive_mj.viz.video.options import VideoOptions
 
     fps, size = 10, (320, 192)
     modes = modes_at(PAPER, 0.4)
-    facts = render_mode_video(PAPER, 0.4, 5, modes, tmp_path / "m5.mp4", size=size, fps=fps,
-                              progress=False)  # fmt: skip
+    options = VideoOptions(size=size, fps=fps, progress=False)
+    facts = render_mode_video(PAPER, 0.4, 5, modes, tmp_path / "m5.mp4", options)
     per_period = round(SECONDS_PER_PERIOD * fps)  # 15 frames: the default playback
     assert facts["frames"] == PERIODS * per_period + 1
     assert facts["mode"]["label"] == "table rotation" and facts["ghost"]

@@ -63,9 +63,10 @@ class Estimate:
 
 
 def estimate(scenario: Scenario, engines: Sequence[str]) -> Estimate:
-    """The cost of running ``scenario`` on the registry names ``engines``."""
+    """The cost of running ``scenario`` on the registry names ``engines``: each engine's cost
+    hook, reading the scenario's resolved numerics (``scenario.numerics``)."""
     sc = scenario
-    n = sc.n_output()
+    n = sc.numerics.n_output
     with interrupts.deferred():  # a hook may load SciPy (see .interrupts)
         costs = {e: engine_registry.spec(e).cost(sc) for e in engines}
     total = {unit: 0.0 for unit in BUDGET}
@@ -87,12 +88,12 @@ def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Es
     if not (math.isfinite(factor) and factor > 0):
         raise ScenarioError(f"budget: must be a finite number > 0, got {factor!r}")
     est = estimate(scenario, engines)
-    sc = scenario
-    t_end = sc.simulation.t_end
+    nu = scenario.numerics
+    t_end = nu.t_end
     steps = [
-        ("rk4_steps", est.rk4_steps, "MuJoCo RK4 steps", _step_key(sc), sc.timestep()),
-        ("reference_fev", est.reference_fev, "reference evaluations", _span_key(sc), None),
-        ("memory", est.memory, "bytes of memory", _sample_key(sc), sc.output_step()),
+        ("rk4_steps", est.rk4_steps, "MuJoCo RK4 steps", nu.step_key, nu.timestep),
+        ("reference_fev", est.reference_fev, "reference evaluations", nu.span_key, None),
+        ("memory", est.memory, "bytes of memory", nu.sample_key, nu.output_step),
     ]
     over = [(item[1] / (BUDGET[item[0]] * factor), *item) for item in steps]
     worst = max(over)
@@ -111,33 +112,6 @@ def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Es
             f"the budget (--budget {_nice_ceil(need)})"
         )
     return est
-
-
-def _blame_window(sc: Scenario) -> bool:
-    """Whether the window, not the step, makes the run long: t_end beyond 10 move times."""
-    return sc.simulation.t_end > 10.0 * sc.motion.T
-
-
-def _step_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    return "simulation.timestep" if sc.simulation.timestep is not None else sc.time_scale()[1]
-
-
-def _sample_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    if sc.simulation.output_step is not None:
-        return "simulation.output_step"
-    return sc.time_scale()[1]
-
-
-def _span_key(sc: Scenario) -> str:
-    if _blame_window(sc):
-        return "simulation.t_end"
-    if sc.simulation.rtol is not None:
-        return "simulation.rtol"
-    return sc.machine.frequency_key()
 
 
 def _nice_ceil(x: float) -> str:
