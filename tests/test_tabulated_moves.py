@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from feeddrive_mj.runs.checks import deflection_nrmse
 
 from feeddrive_mj import run
 from feeddrive_mj.inputs.presets import preset
@@ -17,6 +16,7 @@ from feeddrive_mj.inputs.scenario import Scenario, scenario_from_dict
 from feeddrive_mj.motion import program
 from feeddrive_mj.motion.tabulated import write_samples
 from feeddrive_mj.runs import budget
+from feeddrive_mj.runs.acceptance import deflection_nrmse
 
 #: Where the reversal lands past a sample: the distance of the defect's zero of V from a knot.
 OFF_KNOT = 0.002
