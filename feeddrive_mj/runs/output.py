@@ -36,13 +36,23 @@ RUN_FILES = (
     "summary.json",
     "scenario.toml",
     "response.png",
+    "report.html",
     ".*.part*",
 )
 #: What the other commands' folders hold (and the temporary names of their writers).
-MODES_FILES = ("modes.csv", "modes.json", "frf.csv", "*.png", "*.svg", ".*.part*")
-DESIGN_FILES = ("*.toml", "design.json", "design.md", "timing.json", "figures", ".*.part*")
+MODES_FILES = ("modes.csv", "modes.json", "frf.csv", "*.png", "*.svg", "report.html", ".*.part*")
+DESIGN_FILES = (
+    "*.toml",
+    "design.json",
+    "design.md",
+    "report.html",
+    "timing.json",
+    "figures",
+    ".*.part*",
+)
 REPRODUCE_FILES = (
     "report.md",
+    "report.html",
     "report.json",
     "timing.json",
     "figures",
@@ -58,6 +68,7 @@ SWEEP_FILES = (
     "parts",
     "runs",
     "sweep*.png",
+    "report.html",
     ".*.part*",
 )
 #: Room left in a file name for the temporary prefix and suffix (NAME_MAX is 255 bytes).

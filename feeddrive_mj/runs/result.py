@@ -105,14 +105,19 @@ class RunResult:
         return agreement_of(self.scenario, self.responses, *self._compared())
 
     def write(
-        self, out_dir: str | Path, plot: bool = True, replace: bool = False
+        self,
+        out_dir: str | Path,
+        plot: bool = True,
+        replace: bool = False,
+        page: bool | None = None,
     ) -> dict[str, Path]:
-        """Write the CSV files, summary.json, scenario.toml and response.png into ``out_dir``.
+        """Write the CSV files, summary.json, scenario.toml, response.png and report.html.
 
         The folder is built under a temporary sibling name and renamed into place when it is
         complete (:func:`feeddrive_mj.runs.output.staged_folder`), so it holds one run's files
         or is absent. A folder that is not empty is refused, or with ``replace=True`` replaced
-        whole if it is an earlier run's.
+        whole if it is an earlier run's. ``plot=False`` leaves out response.png and, unless
+        ``page=True``, report.html (``page=False`` leaves out the page alone).
 
         Returns
         -------
@@ -124,12 +129,17 @@ class RunResult:
             for name, resp in self.responses.items():
                 resp.to_csv(tmp / names[name])
             atomic_write_text(tmp / "scenario.toml", self.scenario.to_toml())
-            summary = json.dumps(self.summary(), indent=2, sort_keys=False) + "\n"
-            atomic_write_text(tmp / "summary.json", summary)
+            summary = self.summary()
+            atomic_write_text(tmp / "summary.json", json.dumps(summary, indent=2) + "\n")
             if plot:
                 from feeddrive_mj.viz.plots import save_response_figure
 
                 save_response_figure(self.responses, self.scenario, tmp / "response.png")
+            if plot if page is None else page:
+                from feeddrive_mj.viz.html.run import write_run_page
+
+                figure = "response.png" if plot else None
+                write_run_page(tmp, self.scenario, self.responses, summary, figure)
             written = sorted(p.name for p in tmp.iterdir())
         return {name: target / name for name in written}
 
