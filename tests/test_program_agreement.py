@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import agreement, tracking_error
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, PRESETS, PROGRAM_PRESETS
 from feeddrive_mj.runs.runner import run_many
@@ -29,6 +30,11 @@ RATE_TOL = 1e-6  # docs/metrics.md: every contract signal
 TRACK_TOL = 1e-10  # docs/metrics.md: |s - s_program| <= 1e-10 L
 
 NEW_PRESETS = list(PROGRAM_PRESETS)
+#: The third engine when its extra is installed (CI installs it), held to the same thresholds
+#: against the reference and against MuJoCo (measured: N on polynomial7-v0.01 4.5e-7 against the
+#: reference, 2.7e-7 against MuJoCo, at Pinocchio's rtol 1e-13).
+THIRD = [e for e in engines.installed() if e == "pinocchio"]
+THREE_WAY = [(e, against) for e in THIRD for against in ("reference:corrected", "mujoco")]
 
 #: Backwards, with a back-off: 0.7 -> 0.5 -> 0.56 -> 0.2 over T = 30.
 REVERSE_MOVE = "t,s\n0,0.7\n6,0.62\n12,0.5\n16,0.53\n20,0.56\n25,0.3\n30,0.2\n"
@@ -143,3 +149,30 @@ def test_friction_changes_sign_where_the_table_reverses(res, name: str) -> None:
             friction = mu * n * (prog.signs[i] - prog.signs[i - 1])
             assert 0.9 < jump / friction < 1.1, (resp.engine, tb, jump / friction)
         assert jumps["mujoco"] == pytest.approx(jumps["reference:corrected"], rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def third_results(tmp_path_factory):
+    """Every case on the third engine, over two processes."""
+    scenarios = _scenarios(tmp_path_factory.mktemp("move"))
+    runs = run_many(scenarios.values(), THIRD, workers=2)
+    return {name: run.responses for name, run in zip(scenarios, runs, strict=True)}
+
+
+# The first of these sets up the Pinocchio runs (about a minute of CPU time over two workers on
+# an idle machine; 312 s of wall time on the 2-core machine shared by seven jobs, past the
+# suite's 300 s): 900 s keeps the guard against a hung run.
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("pair", THREE_WAY, ids="{0[0]} vs {0[1]}".format)
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.slow
+def test_three_way_agreement(third_results, res, name: str, pair: tuple[str, str]) -> None:
+    sc, responses = res.scenario, {**res.responses, **third_results[name]}
+    engine, against = pair
+    agree = agreement(responses[engine], responses[against], sc)
+    for sig, tol in [*((s, CONTRACT_TOL) for s in CONTRACT), ("N", N_TOL),
+                     *((s, RATE_TOL) for s in RATES)]:  # fmt: skip
+        err = agree[sig]["nrmse"]
+        assert err is not None and err <= tol, f"{name}: NRMSE of {sig} is {err} > {tol:g}"
+    track = tracking_error(responses[engine], sc)["max_over_L"]
+    assert track <= TRACK_TOL, f"{name}: |s - s_program| = {track:.2e} L"

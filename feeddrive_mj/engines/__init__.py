@@ -7,6 +7,8 @@ name                      kind       engine
 ``reference:corrected``   reference  the paper's equations, every erratum fixed (SciPy
                                      DOP853); the judge the others are measured against
 ``reference:as-printed``  reference  the equations as printed, OCR defects mended
+``pinocchio``             simulator  the same MJCF file read by Pinocchio, SciPy DOP853
+                                     (:mod:`.pinocchio`; the optional extra ``pinocchio``)
 ========================  =========  ======================================================
 
 Each entry is a :class:`Spec`: what the engine is (its *kind*, its label, its plot style, the
@@ -27,6 +29,7 @@ for, so reference-only runs never load it, and the reference loads SciPy only wh
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -75,6 +78,10 @@ class Spec:
     pool_order : int
         Jobs go to the workers by increasing ``pool_order`` (the slowest engine first, so a
         pool ends on short jobs).
+    needs : tuple of str
+        Modules the engine imports beyond the base install (:func:`installed` looks for them).
+    extra : str
+        The optional extra of the package that installs them (``pip install -e '.[extra]'``).
     """
 
     name: str
@@ -86,6 +93,8 @@ class Spec:
     judge: bool = False
     csv: str = ""
     pool_order: int = 1
+    needs: tuple[str, ...] = ()
+    extra: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -103,6 +112,24 @@ def _mujoco() -> Engine:
     from feeddrive_mj.engines.mujoco import MujocoEngine
 
     return MujocoEngine()
+
+
+#: What a user without the optional extra is told (one line).
+PINOCCHIO_MISSING = (
+    "engines: 'pinocchio' needs the optional extra: pip install -e '.[pinocchio]' "
+    "(or pip install 'feeddrive-mj[pinocchio]')"
+)
+
+
+def _pinocchio() -> Engine:
+    from feeddrive_mj.engines.pinocchio import PinocchioEngine
+
+    try:
+        return PinocchioEngine()
+    except ImportError as exc:
+        if exc.name != "pinocchio":
+            raise
+        raise ScenarioError(PINOCCHIO_MISSING) from None
 
 
 def _reference(variant: str) -> Callable[[], Engine]:
@@ -128,6 +155,10 @@ REGISTRY: dict[str, Spec] = {
         "reference:as-printed", "reference", "reference (as printed)", "variant",
         _reference("as-printed"), costs.reference,
     ),
+    "pinocchio": Spec(
+        "pinocchio", "simulator", "Pinocchio", "check", _pinocchio, costs.pinocchio,
+        csv="pinocchio.csv", pool_order=-1, needs=("pinocchio",), extra="pinocchio",
+    ),
 }  # fmt: skip
 
 #: Short names :func:`select` accepts for a registry name.
@@ -143,6 +174,16 @@ MUJOCO_PATHS = ("auto", "native", "python")
 MUJOCO_PATH_ENV = "FEEDDRIVE_MUJOCO_PATH"
 
 _CACHE: dict[str, Engine] = {}
+
+
+def installed(names: Iterable[str] | None = None) -> list[str]:
+    """The engines among ``names`` (default: the registry) whose :attr:`Spec.needs` are
+    importable: what this installation can run. Imports nothing (``importlib.util.find_spec``)."""
+    out = []
+    for name in REGISTRY if names is None else names:
+        if all(importlib.util.find_spec(module) is not None for module in spec(name).needs):
+            out.append(name)
+    return out
 
 
 def register(entry: Spec) -> Spec:
@@ -241,10 +282,13 @@ def primary_reference(names: Iterable[str]) -> str | None:
 
 def comparison_pairs(names: Iterable[str]) -> list[tuple[str, str]]:
     """(engine, against) pairs to compare among ``names``: each simulator against each
-    reference, then each other reference against the judge."""
+    reference, each other simulator against the first (two rigid-body libraries reading one
+    MJCF file), then each other reference against the judge."""
     names = list(names)
     refs = references(names)
-    pairs = [(s, r) for s in simulators(names) for r in refs]
+    sims = simulators(names)
+    pairs = [(s, r) for s in sims for r in refs]
+    pairs += [(s, sims[0]) for s in sims[1:]]
     top = judge(names)
     pairs += [(r, top) for r in refs if top is not None and r != top]
     return pairs

@@ -37,6 +37,7 @@ from feeddrive_mj.paper.experiments import (
     SENSITIVITY_ENGINE,
     paper_scenarios,
     preset_of,
+    run_engines,
     sensitivity_scenarios,
 )
 from feeddrive_mj.paper.page import write_report_page
@@ -266,6 +267,7 @@ def _runs_files_figures(
     out: Path,
     workers: int | None,
     clock: _Clock,
+    names: Sequence[str] = ENGINES,
 ) -> tuple[
     dict[str, RunResult], list[tuple[str, float, RunResult]], list[dict[str, Any]], dict[str, Any]
 ]:
@@ -274,10 +276,10 @@ def _runs_files_figures(
     Returns the paper runs by preset, the sensitivity runs ``(key, value, result)``, the
     figures' records (in :data:`paper_figures.FIGURES` order) and the frequency map's entry.
     """
-    with shared_pool(workers, len(scenarios) * len(ENGINES) + len(var)) as pool:
+    with shared_pool(workers, len(scenarios) * len(names) + len(var)) as pool:
         # One batch, MuJoCo (the longest runs) first, the short sensitivity runs last.
         paper_runs, var_results = run_groups(
-            [(scenarios, ENGINES), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
+            [(scenarios, list(names)), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
             pool,
             clock.on_done,
         )
@@ -305,6 +307,7 @@ def reproduce(
     workers: int | None = None,
     sensitivity: bool = True,
     replace: bool = False,
+    engines: Sequence[str] | None = None,
 ) -> Path:
     """Run the paper's presets, draw its figures, judge its claims and write the report.
 
@@ -320,14 +323,20 @@ def reproduce(
         Worker processes (default: the CPU count).
     sensitivity : bool
         Also run the M / mu sensitivity study (corrected reference only).
+    engines : sequence of str, optional
+        The engines every preset runs on (registry names); default :data:`ENGINES`. They must
+        include the :data:`JUDGED` engines (the claims are judged on them); any other
+        simulator (Pinocchio) adds its columns to the agreement tables.
+
     Returns
     -------
     Path
         ``out/report.md``.
     """
+    names = run_engines(engines)
     clock = _Clock()
     with staged_folder(out, replace, REPRODUCE_FILES) as (tmp, target):
-        _reproduce_into(tmp, target, clock, video, workers, sensitivity)
+        _reproduce_into(tmp, target, clock, video, workers, sensitivity, names)
     return target / "report.md"
 
 
@@ -338,6 +347,7 @@ def _reproduce_into(
     video: bool,
     workers: int | None,
     sensitivity: bool,
+    names: Sequence[str] = ENGINES,
 ) -> None:
     """:func:`reproduce`'s work, into the temporary folder ``out`` that becomes ``target``."""
 
@@ -345,12 +355,14 @@ def _reproduce_into(
     var = sensitivity_scenarios() if sensitivity else []
     # The engines (their modules, the reference's compiled kernels) are loaded here, before
     # the workers fork, so that every worker inherits them instead of loading them again.
-    for name in dict.fromkeys((*ENGINES, SENSITIVITY_ENGINE)):
+    for name in dict.fromkeys((*names, SENSITIVITY_ENGINE)):
         engine_registry.get(name)
     clock.phase("start")
-    results, sens_runs, figures, fmap = _runs_files_figures(scenarios, var, out, workers, clock)
+    results, sens_runs, figures, fmap = _runs_files_figures(
+        scenarios, var, out, workers, clock, names
+    )
 
-    modes = linear_modes(scenarios[0], engines=ENGINES)  # the presets share the machine
+    modes = linear_modes(scenarios[0], engines=names)  # the presets share the machine
     claim_list = claims_mod.judge_engines(results, modes)
     sens = sensitivity_study(sens_runs, claim_list) if sensitivity else None
     report = build_report(results, claim_list, modes, sens, figures, fmap)

@@ -22,8 +22,10 @@ from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.runs import interrupts
 
 #: The default budget of one scenario's run: MuJoCo RK4 steps, reference right-hand-side
-#: evaluations (each about ten minutes of one engine on one core) and memory [bytes].
-BUDGET = {"rk4_steps": 1e7, "reference_fev": 1e7, "memory": 2.0 * 2**30}
+#: evaluations (each about ten minutes of one engine on one core), Pinocchio right-hand-side
+#: evaluations (the same ten minutes: 70 to 130 us each with the output, measured on the 2-core
+#: machine with other jobs running, docs/pinocchio.md) and memory [bytes].
+BUDGET = {"rk4_steps": 1e7, "reference_fev": 1e7, "pinocchio_fev": 5e6, "memory": 2.0 * 2**30}
 #: Peak memory per output sample [bytes]: shared by the run (summary, CSV text, figure) and per
 #: engine (signals and the engine's own record). Measured: 1.2 kB per sample for one engine,
 #: 1.6 kB for two (400 001 samples).
@@ -53,6 +55,8 @@ class Estimate:
         Peak memory of the output [bytes].
     costs : dict of Cost
         Each engine's own cost (its registry hook).
+    pinocchio_fev : float
+        Pinocchio right-hand-side evaluations (0 when it does not run).
     """
 
     samples: int
@@ -60,6 +64,7 @@ class Estimate:
     reference_fev: float
     memory: float
     costs: dict[str, Cost] = field(default_factory=dict)
+    pinocchio_fev: float = 0.0
 
 
 def estimate(scenario: Scenario, engines: Sequence[str]) -> Estimate:
@@ -73,7 +78,9 @@ def estimate(scenario: Scenario, engines: Sequence[str]) -> Estimate:
     for c in costs.values():
         total[c.unit] += c.amount
     memory = n * (BYTES_PER_SAMPLE + BYTES_PER_SAMPLE_ENGINE * len(engines))
-    return Estimate(n, total["rk4_steps"], total["reference_fev"], float(memory), costs)
+    return Estimate(
+        n, total["rk4_steps"], total["reference_fev"], float(memory), costs, total["pinocchio_fev"]
+    )
 
 
 def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Estimate:
@@ -93,6 +100,7 @@ def check(scenario: Scenario, engines: Sequence[str], factor: float = 1.0) -> Es
     steps = [
         ("rk4_steps", est.rk4_steps, "MuJoCo RK4 steps", nu.step_key, nu.timestep),
         ("reference_fev", est.reference_fev, "reference evaluations", nu.span_key, None),
+        ("pinocchio_fev", est.pinocchio_fev, "Pinocchio evaluations", nu.span_key, None),
         ("memory", est.memory, "bytes of memory", nu.sample_key, nu.output_step),
     ]
     over = [(item[1] / (BUDGET[item[0]] * factor), *item) for item in steps]
