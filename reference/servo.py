@@ -32,8 +32,8 @@ from feeddrive_reference.servo_equations import (
     servo,
 )
 
-from feeddrive_mj.analysis.linear import central_jacobian
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS, EngineOutput
+from feeddrive_mj.linearization import central_jacobian
 
 #: Real part of a closed-loop pole, relative to the largest |pole|, above which the loop is
 #: unstable: a marginal pole of the exact loop sits at 0 to the rounding of the central

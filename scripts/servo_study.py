@@ -27,7 +27,7 @@ from feeddrive_mj.analysis.servo import servo_metrics
 from feeddrive_mj.inputs.presets import PAPER_PRESETS, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.results import Response
-from feeddrive_mj.runs.checks import deflection_nrmse
+from feeddrive_mj.runs.acceptance import deflection_nrmse
 
 DEFLECTIONS = ("h1", "h3", "h5")
 

@@ -261,7 +261,7 @@ def test_design_page(browser, tmp_path):
 def test_reproduce_page(browser, tmp_path):
     from feeddrive_mj.paper.reproduce import reproduce
 
-    reproduce(tmp_path, sensitivity=False, publish=False)
+    reproduce(tmp_path, sensitivity=False)
     page = _check_page(browser, tmp_path / "report.html", min_figures=10, min_tables=1)
     page.close()
     _check_page(browser, tmp_path / "runs" / "cycloidal-v0.04" / "report.html", 6).close()

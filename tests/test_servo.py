@@ -26,7 +26,7 @@ from feeddrive_mj.engines.stability import check_stability
 from feeddrive_mj.inputs.presets import SERVO_PRESETS, paper_machine, preset
 from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.results import Response
-from feeddrive_mj.runs.checks import RunCheckError, check_result
+from feeddrive_mj.runs.acceptance import RunCheckError, check_result
 from feeddrive_mj.runs.result import RunResult
 
 #: MuJoCo against the corrected reference, NRMSE per signal: the issue's acceptance threshold.

@@ -94,7 +94,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         video=args.video,
         workers=args.workers,
         sensitivity=not args.no_sensitivity,
-        publish=args.publish,
         engines=args.engines,
     )
     print(f"report: {report}")
@@ -178,7 +177,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
         f"modes: {cost} linearizations ({len(positions)} positions x {len(engines)} engines)",
         file=sys.stderr,
     )
-    result = modes_map(scenario, positions, engines)
+    result = modes_map(scenario, positions, engines, workers=args.workers or 1)
     written = result.write(args.out, replace=args.replace)
     print("\n".join(summary_lines(result)))
     print(f"wrote {', '.join(sorted(written))} to {args.out}")

@@ -146,10 +146,10 @@ def _add_integrator_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_workers_arg(p: argparse.ArgumentParser, what: str = "processes") -> None:
-    p.add_argument(
-        "--workers", type=_positive_int, default=None, metavar="N", help=f"{what} (default: cores)"
-    )
+def _add_workers_arg(
+    p: argparse.ArgumentParser, what: str = "worker processes (default: cores)"
+) -> None:
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N", help=what)
 
 
 def _run(sub) -> None:
@@ -191,11 +191,6 @@ def _reproduce(sub) -> None:
     _add_replace_arg(p)
     p.add_argument("--video", action="store_true", help="also write a video for each preset")
     _add_workers_arg(p)
-    p.add_argument(
-        "--publish",
-        action="store_true",
-        help="also refresh README.md's claims table and docs/figures/ (maintainers)",
-    )
     p.add_argument(
         "--no-sensitivity",
         action="store_true",
@@ -256,6 +251,7 @@ def _modes(sub) -> None:
         help="N positions evenly over 0 .. L - l (default 41)",
     )
     _add_engine_args(p)
+    _add_workers_arg(p, "processes, one engine each (default: 1)")
     p.add_argument("--out", required=True, type=_out_path, metavar="DIR", help="output folder")
     _add_replace_arg(p)
     _add_budget_arg(p)

@@ -33,12 +33,12 @@ from feeddrive_mj.design.plan import Plan
 from feeddrive_mj.design.report_text import render_markdown
 from feeddrive_mj.design.settings import Settings
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.motion.sampling import sampled
 from feeddrive_mj.provenance import atomic_write_text, json_ready
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
 from feeddrive_mj.runs.output import DESIGN_FILES, check_target, staged_folder
 from feeddrive_mj.viz import design_figures
 from feeddrive_mj.viz.html.reports import write_design_page
-from feeddrive_mj.viz.program import sampled
 
 #: Programs drawn in programs.png: the best few and the best of the paper's.
 DRAWN_BEST = 3
@@ -177,7 +177,7 @@ def _write_files(
 
 def kinematics(candidate: Candidate) -> dict[str, np.ndarray]:
     """``t, s, v, a, jerk`` of a candidate's program over the move, piece by piece
-    (:func:`feeddrive_mj.viz.program.sampled`)."""
+    (:func:`feeddrive_mj.motion.sampling.sampled`)."""
     prog = candidate.program()
     return sampled(prog, prog.duration)
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -43,14 +42,11 @@ from feeddrive_mj.paper.experiments import (
 )
 from feeddrive_mj.paper.page import write_report_page
 from feeddrive_mj.paper.report import (
-    README_BEGIN,
-    README_END,
     build_report,
     frequency_map_entry,
     render_markdown,
-    update_readme,
 )
-from feeddrive_mj.provenance import REPO_ROOT, atomic_write_text
+from feeddrive_mj.provenance import atomic_write_text
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
 from feeddrive_mj.runs.modes import modes_map
 from feeddrive_mj.runs.output import REPRODUCE_FILES, staged_folder
@@ -310,7 +306,6 @@ def reproduce(
     video: bool = False,
     workers: int | None = None,
     sensitivity: bool = True,
-    publish: bool = False,
     replace: bool = False,
     engines: Sequence[str] | None = None,
 ) -> Path:
@@ -328,9 +323,6 @@ def reproduce(
         Worker processes (default: the CPU count).
     sensitivity : bool
         Also run the M / mu sensitivity study (corrected reference only).
-    publish : bool
-        Copy the key figure to docs/figures/ and rewrite the README's claims block (the
-        source tree's, :data:`provenance.REPO_ROOT`).
     engines : sequence of str, optional
         The engines every preset runs on (registry names); default :data:`ENGINES`. They must
         include the :data:`JUDGED` engines (the claims are judged on them); any other
@@ -344,7 +336,7 @@ def reproduce(
     names = run_engines(engines)
     clock = _Clock()
     with staged_folder(out, replace, REPRODUCE_FILES) as (tmp, target):
-        _reproduce_into(tmp, target, clock, video, workers, sensitivity, publish, names)
+        _reproduce_into(tmp, target, clock, video, workers, sensitivity, names)
     return target / "report.md"
 
 
@@ -355,7 +347,6 @@ def _reproduce_into(
     video: bool,
     workers: int | None,
     sensitivity: bool,
-    publish: bool,
     names: Sequence[str] = ENGINES,
 ) -> None:
     """:func:`reproduce`'s work, into the temporary folder ``out`` that becomes ``target``."""
@@ -379,10 +370,6 @@ def _reproduce_into(
     report_md = atomic_write_text(out / "report.md", render_markdown(report))
     clock.phase("report")
 
-    if publish:
-        publish_docs(report, out, REPO_ROOT)
-        clock.phase("publish")
-
     if video:
         from feeddrive_mj.viz.video.render import render_video
 
@@ -397,19 +384,3 @@ def _reproduce_into(
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")
     phases = ", ".join(f"{name} {dt:.1f} s" for name, dt in clock.phases.items())
     clock.say(f"done: {report_json.name}, {report_md.name} in {target} (phases: {phases})")
-
-
-def publish_docs(report: Mapping[str, Any], out: Path, root: Path) -> None:
-    """Copy the key figure to ``root/docs/figures`` and update ``root/README.md``'s claims."""
-    src = out / "figures" / f"{paper_figures.KEY_FIGURE}.png"
-    dst = root / "docs" / "figures" / f"{paper_figures.KEY_FIGURE}.png"
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_name(f".{dst.name}.part")
-    shutil.copyfile(src, tmp)
-    tmp.replace(dst)
-    if not update_readme(report, root / "README.md"):
-        print(
-            f"README: no {README_BEGIN} ... {README_END} block in {root / 'README.md'}; "
-            "claims table not written",
-            file=sys.stderr,
-        )

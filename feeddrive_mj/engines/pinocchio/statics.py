@@ -11,7 +11,7 @@ dampers and cutting force, the thrust ``u b``, minus Pinocchio's ``nonLinearEffe
 
 ``K = -dF/dq`` and ``D = -dF/dv`` (free columns, ``u`` held at the equilibrium's thrust, so
 ``K`` includes the change of the thrust's and the cutting force's moment arms) by the central
-differences shared with the other engines (:func:`feeddrive_mj.analysis.linear.central_jacobian`);
+differences shared with the other engines (:func:`feeddrive_mj.linearization.central_jacobian`);
 ``J`` the cutting point's Jacobian (Pinocchio's frame ``cutting_point``), ``e`` the world's -z
 (the paper's +y). The same construction as MuJoCo's (:mod:`feeddrive_mj.engines.mujoco.linear`),
 from Pinocchio's model: the two can only differ in the model.
@@ -23,15 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from feeddrive_mj.analysis.linear import (
-    central_jacobian,
-    modes_from_state_matrix,
-    newton_to_rounding,
-)
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
 from feeddrive_mj.engines.pinocchio import model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
 from feeddrive_mj.inputs.scenario import Scenario
+from feeddrive_mj.linearization import (
+    central_jacobian,
+    modes_from_state_matrix,
+    newton_to_rounding,
+)
 
 #: The free coordinates with the table held (all joints but ``s``), in state order; the last
 #: is the joint ``phi = theta_M - theta_B`` (as the MuJoCo engine's).

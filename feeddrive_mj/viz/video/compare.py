@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.contract import COORDINATES
 from feeddrive_mj.inputs.scenario import Machine, Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
@@ -52,7 +53,7 @@ from feeddrive_mj.viz.video.scene import (
 )
 
 #: The deflections drawn as deviations from the equilibrium at s_end (s stays true scale).
-DEVIATED = ("h1", "h3", "h5", "theta_M", "theta_B")
+DEVIATED = COORDINATES
 #: The two programs' labels, left and right.
 LABELS = ("A", "B")
 #: Height of the colour strip that marks each half [fraction of the frame height].
