@@ -35,6 +35,7 @@ from feeddrive_mj.provenance import json_ready
 from feeddrive_mj.runs import budget as budget_mod
 from feeddrive_mj.runs.executor import worker_count
 from feeddrive_mj.runs.modes import MAP_BUDGET, check_map_cost, map_positions
+from feeddrive_mj.runs.scenarios import MODES
 from feeddrive_mj.runs.sweep import PointTask, cause, causes, plan_sweep, run_point, run_sweep
 
 HERE = Path(__file__).parent
@@ -474,9 +475,10 @@ def test_the_v_max_sweep_of_a_duration_preset_runs_and_records_the_replaced_key(
 
 @pytest.mark.slow
 def test_a_sweep_of_a_shaped_preset_resolves_each_point_as_run_does() -> None:
-    sweep = sweep_from_dict(
+    sweep = sweep_from_dict(  # loaded as `feeddrive sweep` loads it: with the modal provider
         sweep_dict({"machine.mu": [0.05, 0.1]}, {"preset": "constant-acceleration-v0.01-zv"}),
         HERE,
+        modes=MODES,
     )
     plan_sweep(sweep, range(2), REF)  # the budget sees the shaped (longer) move
     out = run_point(PointTask(sweep.points[0].run_id, sweep.points[0].scenario, REF))
