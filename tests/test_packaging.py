@@ -182,7 +182,7 @@ def test_installed_wheel_caches_the_compiled_reference(installed: Path, tmp_path
         "import json\n"
         "from feeddrive_reference import compiled\n"
         "k = compiled.kernels()\n"
-        "st = [kern.stats for kern in (k.corrected, k.as_printed)]\n"
+        "st = [k.function(v, compiled.KIND_PIECE).stats for v in ('corrected', 'as-printed')]\n"
         "print(json.dumps({'path': st[0].cache_path,"
         " 'hits': sum(sum(s.cache_hits.values()) for s in st),"
         " 'misses': sum(sum(s.cache_misses.values()) for s in st)}))\n"
