@@ -12,6 +12,24 @@ from typing import Any
 
 import numpy as np
 
+#: The simulators' free coordinates with the table held (every joint but ``s``), in state order;
+#: the last is the joint ``phi = theta_M - theta_B``. The MuJoCo and Pinocchio engines linearize
+#: in these (they may not import each other, so the one definition lives here).
+HELD_COORDINATES = ("h5", "h3", "theta_B", "h1", "phi")
+
+#: Central-difference step of a length coordinate, in units of L, and of an angle [rad]: the
+#: model is linear at that scale to ~1e-12 (deflections of 1e-4 L, angles of 1e-6), and the
+#: rounding of the differences stays below 1e-10 relative.
+HELD_STEP = 1e-6
+
+#: Newton iterations of a held equilibrium at most (it converges in two or three).
+MAX_NEWTON = 12
+
+
+def held_steps(L: float) -> np.ndarray:
+    """The central-difference steps of :data:`HELD_COORDINATES` for a base of length ``L``."""
+    return np.array([HELD_STEP * L, HELD_STEP * L, HELD_STEP, HELD_STEP * L, HELD_STEP])
+
 
 def central_jacobian(
     f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, steps: Sequence[float]

@@ -45,16 +45,16 @@ from feeddrive_mj.contract import EQUILIBRIUM_KEYS, LinearSystem
 from feeddrive_mj.engines.mujoco.model import build_model
 from feeddrive_mj.engines.mujoco.physics import FeedDrive
 from feeddrive_mj.inputs.scenario import Scenario
-from feeddrive_mj.linearization import central_jacobian, newton_to_rounding
+from feeddrive_mj.linearization import (
+    HELD_COORDINATES,
+    MAX_NEWTON,
+    central_jacobian,
+    held_steps,
+    newton_to_rounding,
+)
 
-#: The free coordinates with the table held (all joints but ``s``), in state order.
-COORDINATES = ("h5", "h3", "theta_B", "h1", "phi")
-
-#: Central-difference step of a length coordinate, in units of L, and of an angle [rad].
-STEP = 1e-6
-
-#: Newton iterations of the equilibrium at most (it converges in two or three).
-MAX_NEWTON = 12
+#: The free coordinates with the table held, in state order (shared with the other simulator).
+COORDINATES = HELD_COORDINATES
 
 
 class HeldMachine:
@@ -83,7 +83,7 @@ class HeldMachine:
         # the cutting force in the world: -f_cx along x, f_cy along paper +y = world -z
         self.cut_force = np.array([-cut.f_cx, 0.0, -cut.f_cy])
         L = machine.L
-        self.dq = np.array([STEP * L, STEP * L, STEP, STEP * L, STEP])  # h5 h3 thB h1 phi
+        self.dq = held_steps(L)
         self.dv = self.dq * machine.natural_frequency_bound()
 
     # ------------------------------------------------------------------ MuJoCo's quantities

@@ -28,22 +28,16 @@ from feeddrive_mj.engines.pinocchio import model
 from feeddrive_mj.engines.pinocchio.dynamics import Dynamics
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.linearization import (
+    HELD_COORDINATES,
+    MAX_NEWTON,
     central_jacobian,
+    held_steps,
     modes_from_state_matrix,
     newton_to_rounding,
 )
 
-#: The free coordinates with the table held (all joints but ``s``), in state order; the last
-#: is the joint ``phi = theta_M - theta_B`` (as the MuJoCo engine's).
-COORDINATES = ("h5", "h3", "theta_B", "h1", "phi")
-
-#: Central-difference step of a length coordinate, in units of L, and of an angle [rad]: the
-#: model is linear at that scale to ~1e-12 (deflections of 1e-4 L, angles of 1e-6), and the
-#: rounding of the differences stays below 1e-10 relative.
-STEP = 1e-6
-
-#: Newton iterations of the equilibrium at most (it converges in two or three).
-MAX_NEWTON = 12
+#: The free coordinates with the table held, in state order (shared with the other simulator).
+COORDINATES = HELD_COORDINATES
 
 
 class HeldMachine:
@@ -67,7 +61,7 @@ class HeldMachine:
         self.i_s = i["s"]
         self.free = np.array([i[n] for n in COORDINATES])
         L = scenario.machine.L
-        self.dq = np.array([STEP * L, STEP * L, STEP, STEP * L, STEP])  # h5 h3 thB h1 phi
+        self.dq = held_steps(L)
         self.dv = self.dq * scenario.machine.natural_frequency_bound()
 
     def held_acceleration(self, q: np.ndarray) -> tuple[np.ndarray, float, float]:
