@@ -23,6 +23,7 @@ from feeddrive_reference.integration import ReferenceModel, hold_segments, progr
 
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SIGNALS
 from feeddrive_mj.inputs.presets import PRESETS, SERVO_PRESETS
+from feeddrive_mj.motion.base import Piece
 from feeddrive_mj.runs.executor import map_ordered
 from feeddrive_mj.runs.scenarios import preset
 
@@ -146,11 +147,42 @@ def _run_both(item: tuple[str, str]) -> tuple[str, str, bool, list[str]]:
     return name, variant, paths and a["info"]["nfev"] == b["info"]["nfev"], bad
 
 
+#: One preset per kind of piece the kernels evaluate (the shortest that has it): the Piece
+#: formulas (cycloid, constant acceleration, the asymmetric rise and fall, the hold that ends
+#: every program), the polynomial pieces (a spline of 40 with a reversal: the friction sign
+#: flips between segments), the shaped cycloids and the servo drive's kernel. A whole run adds
+#: to test_random_states_on_every_piece the integration around the kernels (segments, the
+#: statics, the per-instant f_P and N, the step control that nfev counts); more presets of a
+#: kind run the same kernel on other numbers.
+PIECE_KIND_PRESETS = {
+    "cycloid": "cycloidal-v0.04",
+    "const-acc": "constant-acceleration-v0.01",
+    "cyc-rise, cyc-fall": "asymmetric-r0.25",
+    "PolyPiece": "tabulated-reversal",
+    "ShapedPiece": "cycloidal-v0.04-zvd-ei",
+    "servo drive": "si-servo-axis",
+}
+
+
+def test_the_piece_kind_presets_cover_every_kind() -> None:
+    """The presets of test_every_piece_kind_run_is_bit_identical hold every kind of piece that
+    any preset has (a new kind fails here until it has its preset), and a servo drive."""
+
+    def kinds(name: str) -> set[tuple[str, str]]:
+        pieces = preset(name).program().pieces
+        return {(type(p).__name__, p.kind if type(p) is Piece else "") for p in pieces}
+
+    covered = set().union(*(kinds(n) for n in PIECE_KIND_PRESETS.values()))
+    for name in PRESETS:
+        assert kinds(name) <= covered, f"{name}: {kinds(name) - covered} not covered"
+    assert set(PIECE_KIND_PRESETS.values()) & set(SERVO_PRESETS)
+
+
 @pytest.mark.slow
-@pytest.mark.timeout(900)  # every preset on the pure-Python right-hand side: minutes on 2 cores
-def test_every_preset_run_is_bit_identical() -> None:
-    # a servo drive runs on the corrected equations only
-    items = [(name, v) for name in PRESETS for v in reference.VARIANTS
+@pytest.mark.timeout(900)  # the pure-Python right-hand side: a minute on 2 busy cores
+def test_every_piece_kind_run_is_bit_identical() -> None:
+    # both variants of each piece kind; a servo drive runs on the corrected equations only
+    items = [(name, v) for name in PIECE_KIND_PRESETS.values() for v in reference.VARIANTS
              if name not in SERVO_PRESETS or v == "corrected"]  # fmt: skip
     for name, variant, ok, bad in map_ordered(_run_both, items, 2):
         assert ok, f"{name} {variant}: info rhs/nfev differ between the paths"

@@ -135,14 +135,23 @@ def test_two_hundred_rows_agree_with_the_reference(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_1khz_stream_of_80000_rows_runs_with_the_default_budget(tmp_path: Path) -> None:
-    # a CNC setpoint stream: 80 000 rows sampled at 1 kHz (80 time units), one reversal. Both
-    # engines fit the default budget; MuJoCo runs it here (the reference's 80 001 segments take
-    # minutes, measured by benchmarks/bench_tabulated.py, too long for the test tiers)
+    # a CNC setpoint stream: 80 000 rows sampled at 1 kHz (80 time units), one reversal, 40
+    # time units past the stop. Both engines run it with the default budget (about 11 s of CPU
+    # time together, measured by benchmarks/bench_tabulated.py) and agree to AGREEMENT on every
+    # signal (measured: the deflections to 2e-10, N to 2.9e-7, as on the few-hundred-row move)
     file, T = reversing_move(tmp_path / "stream.csv", 80_000, 0.001)
     sc = tabulated(file, T, 40.0)
     est = budget.check(sc, ["mujoco", "reference:corrected"])  # refused before: the step
     assert est.memory < budget.BUDGET["memory"]
     assert sc.numerics.output_step == cycloid(T, 40.0).numerics.output_step
-    res = run(sc, "mujoco")  # the checks after the run hold: tracking within 1e-5 of travel
+    res = run(sc)  # the checks after the run hold: tracking within 1e-5 of travel
     assert res.mujoco.info["steps"] == sc.numerics.rk4_steps == est.rk4_steps  # exact
     assert res.mujoco.info["split_steps"] == sc.numerics.split_steps > 60_000
+    ref = res.responses["reference:corrected"]
+    assert ref.info["segments"] == sc.numerics.segments  # one per sample interval, and a hold
+    assert ref.info["nfev"] <= est.reference_fev
+    nrmse = deflection_nrmse(res.mujoco, ref, sc.machine.L)
+    assert nrmse is not None and nrmse <= AGREEMENT, nrmse
+    agreement = res.summary()["agreement"]["mujoco vs reference:corrected"]
+    worst = max(v["nrmse"] for v in agreement.values() if v["nrmse"] is not None)
+    assert worst <= AGREEMENT, worst
