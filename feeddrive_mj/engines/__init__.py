@@ -320,7 +320,15 @@ def reference_modes(scenario: Scenario, s: float) -> list[dict[str, Any]]:
     oscillatory linear modes about the static equilibrium with the table held at ``s``
     (:func:`feeddrive_reference.linear_modes`), sorted by frequency. A shaper's ``mode = N`` is
     resolved with it when the scenario is built, so that every engine runs the same program.
+
+    A scenario with ``[drive]`` gets its closed loop's oscillatory poles about the rest at
+    ``r = s``, sorted by frequency (:func:`feeddrive_reference.servo_linear.closed_loop_modes`):
+    a shaper's ``mode = N`` tunes to the N-th closed-loop mode (docs/modes.md, "A servo drive").
     """
+    if scenario.drive is not None:
+        from feeddrive_reference.servo_linear import closed_loop_modes
+
+        return closed_loop_modes(scenario, s)
     import feeddrive_reference
 
     return feeddrive_reference.linear_modes(scenario, s, variant="corrected")
