@@ -25,6 +25,13 @@ HELD_STEP = 1e-6
 #: Newton iterations of a held equilibrium at most (it converges in two or three).
 MAX_NEWTON = 12
 
+#: A servo drive's closed loop (docs/modes.md, "A servo drive"): the central-difference step of
+#: the table's speed s' at most this fraction of the friction's velocity scale v_s. Friction is
+#: ``mu N tanh(s' / v_s)``, odd in s', so the difference's error on its slope is
+#: ``(step / v_s)^2 / 3``, 3e-9 relative; a step near v_s would see tanh saturate and lose
+#: friction's damping (on si-servo-axis a step of 0.84 v_s moved the loop's poles by 1.2 %).
+SERVO_RATE_STEP_OF_VS = 1e-4
+
 
 def held_steps(L: float) -> np.ndarray:
     """The central-difference steps of :data:`HELD_COORDINATES` for a base of length ``L``."""

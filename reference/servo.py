@@ -33,7 +33,7 @@ from feeddrive_reference.servo_equations import (
 )
 
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS, EngineOutput
-from feeddrive_mj.linearization import central_jacobian
+from feeddrive_mj.linearization import SERVO_RATE_STEP_OF_VS, central_jacobian
 
 #: Real part of a closed-loop pole, relative to the largest |pole|, above which the loop is
 #: unstable: a marginal pole of the exact loop sits at 0 to the rounding of the central
@@ -168,8 +168,9 @@ class ServoModel(ReferenceModel):
         """The closed loop linearised about its rest at ``r``: ``A`` over :meth:`active`.
 
         Central differences with steps 1e-2 of :meth:`scales` (the right-hand side is linear
-        at that scale but for the trigonometry of angles ~1e-6 and friction's tanh, whose
-        slope at rest is its linear part: its curvature vanishes at V = 0).
+        at that scale but for the trigonometry of angles ~1e-6 and friction's tanh), the
+        table's speed's at most :data:`~feeddrive_mj.linearization.SERVO_RATE_STEP_OF_VS` of
+        v_s, where tanh(s'/v_s) is its slope to 3e-9.
         """
         y0 = self.rest_state(r)
         idx = self.active()
@@ -180,7 +181,9 @@ class ServoModel(ReferenceModel):
             yy[idx] = x
             return fun(0.0, yy, *args)[idx]
 
-        return central_jacobian(f, y0[idx].copy(), 1e-2 * self.scales()[idx]), idx
+        steps = 1e-2 * self.scales()
+        steps[12] = min(steps[12], SERVO_RATE_STEP_OF_VS * self.drive.friction_velocity)  # s'
+        return central_jacobian(f, y0[idx].copy(), steps[idx]), idx
 
     def poles(self, r: float) -> np.ndarray:
         """The closed loop's poles at rest on ``r`` [1/time], sorted by |pole|."""
