@@ -33,7 +33,7 @@ from feeddrive_reference.servo_equations import (
 )
 
 from feeddrive_mj.contract import EQUILIBRIUM_KEYS, SERVO_SIGNALS, SIGNALS, EngineOutput
-from feeddrive_mj.linearization import SERVO_RATE_STEP_OF_VS, central_jacobian
+from feeddrive_mj.linearization import HELD_STEP, SERVO_RATE_STEP_OF_VS, central_jacobian
 
 #: Real part of a closed-loop pole, relative to the largest |pole|, above which the loop is
 #: unstable: a marginal pole of the exact loop sits at 0 to the rounding of the central
@@ -170,7 +170,11 @@ class ServoModel(ReferenceModel):
         Central differences with steps 1e-2 of :meth:`scales` (the right-hand side is linear
         at that scale but for the trigonometry of angles ~1e-6 and friction's tanh), the
         table's speed's at most :data:`~feeddrive_mj.linearization.SERVO_RATE_STEP_OF_VS` of
-        v_s, where tanh(s'/v_s) is its slope to 3e-9.
+        v_s, where tanh(s'/v_s) is its slope to 3e-9, and the travel's at least
+        :data:`~feeddrive_mj.linearization.HELD_STEP` L: s is of the travel's size, and a step of
+        the deflections' scale would carry the rounding of ``s + h`` (1e-5 relative on a rigid
+        machine, whose deflection scale is 1e4 times smaller); the equations are linear in s
+        at fixed angles.
         """
         y0 = self.rest_state(r)
         idx = self.active()
@@ -182,6 +186,7 @@ class ServoModel(ReferenceModel):
             return fun(0.0, yy, *args)[idx]
 
         steps = 1e-2 * self.scales()
+        steps[5] = max(steps[5], HELD_STEP * self.params.L)  # s: a step above its rounding
         steps[12] = min(steps[12], SERVO_RATE_STEP_OF_VS * self.drive.friction_velocity)  # s'
         return central_jacobian(f, y0[idx].copy(), steps[idx]), idx
 

@@ -171,6 +171,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
     engines = engine_registry.select(args.engines)
+    engine_registry.refuse_servo(engines, scenario)  # an engine without the servo drive
     cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
     print(

@@ -84,6 +84,9 @@ class Spec:
         Modules the engine imports beyond the base install (:func:`installed` looks for them).
     extra : str
         The optional extra of the package that installs them (``pip install -e '.[extra]'``).
+    servo : bool
+        Whether it models a servo drive (``[drive]``, docs/drive.md); :func:`refuse_servo` names
+        an engine that does not.
     """
 
     name: str
@@ -97,6 +100,7 @@ class Spec:
     pool_order: int = 1
     needs: tuple[str, ...] = ()
     extra: str = ""
+    servo: bool = True
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -155,11 +159,12 @@ REGISTRY: dict[str, Spec] = {
     ),
     "reference:as-printed": Spec(
         "reference:as-printed", "reference", "reference (as printed)", "variant",
-        _reference("as-printed"), costs.reference,
+        _reference("as-printed"), costs.reference, servo=False,
     ),
     "pinocchio": Spec(
         "pinocchio", "simulator", "Pinocchio", "check", _pinocchio, costs.pinocchio,
         csv="pinocchio.csv", pool_order=-1, needs=("pinocchio",), extra="pinocchio",
+        servo=False,
     ),
 }  # fmt: skip
 
@@ -312,6 +317,16 @@ def csv_names(names: Iterable[str]) -> dict[str, str]:
     names = list(names)
     refs = references(names)
     return {n: "reference.csv" if refs == [n] else spec(n).csv for n in names}
+
+
+def refuse_servo(names: Iterable[str], scenario: Scenario) -> None:
+    """A one-line ScenarioError for a scenario with ``[drive]`` and an engine among ``names``
+    that does not model a servo drive (:attr:`Spec.servo`), before anything runs."""
+    from feeddrive_mj.inputs.drive import refuse_servo as refuse
+
+    for name in names:
+        if not spec(name).servo:
+            refuse(scenario, f"engine {name}")
 
 
 def reference_modes(scenario: Scenario, s: float) -> list[dict[str, Any]]:

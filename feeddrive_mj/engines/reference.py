@@ -14,6 +14,7 @@ from typing import Any
 import feeddrive_reference
 
 from feeddrive_mj.contract import EngineOutput, LinearSystem
+from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATOR_ENV
 
@@ -49,5 +50,13 @@ class ReferenceEngine:
         return feeddrive_reference.linear_modes(scenario, s, variant=self.variant)
 
     def linear_systems(self, scenario: Scenario, positions: Iterable[float]) -> list[LinearSystem]:
-        """The reference's linear system (A, B, C) about the static equilibrium at each position."""
+        """The reference's linear system (A, B, C) about the static equilibrium at each
+        position; with ``[drive]`` the closed loop's about its rest (corrected equations only;
+        :func:`feeddrive_reference.servo_linear.closed_loop_systems`)."""
+        if scenario.drive is not None:
+            from feeddrive_reference.servo_linear import closed_loop_systems
+
+            if self.variant != "corrected":
+                refuse_servo(scenario, f"engine {self.name}")
+            return closed_loop_systems(scenario, positions)
         return feeddrive_reference.linear_systems(scenario, positions, variant=self.variant)

@@ -9,11 +9,14 @@ modes, shapes and receptances (:mod:`feeddrive_mj.analysis.modes`) and returns a
     modes.json             the shapes per position, the units, the agreement, provenance
     modes.png, .svg        frequency against position, the engines overlaid, modes labelled
     mode_shapes.png, .svg  the mode shapes at the scenario's s_start and s_end
-    frf.csv                engine, s, frequency, magnitude, phase, real, imag
+    frf.csv                engine, s, frequency, magnitude, phase, real, imag (a servo
+                           drive: and the horizontal receptance's, magnitude_x .. imag_x)
     frf.png, .svg          |G| and phase of the receptance at five positions
 
 Units: :func:`feeddrive_mj.analysis.modes.display_units` (Hz and micrometres for SI
-scenarios). docs/modes.md describes every file.
+scenarios). With ``[drive]`` the modes are the closed loop's poles about its rest at r = s
+(:mod:`feeddrive_mj.analysis.servo_modes`), and the receptance in x (a force along -x, the way
+f_cx acts) joins the vertical one. docs/modes.md describes every file.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import numpy as np
 
 from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.analysis import modes as am
+from feeddrive_mj.analysis import servo_modes as asm
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
 from feeddrive_mj.inputs.drive import refuse_servo
@@ -46,6 +50,8 @@ DEFAULT_POSITIONS = 41
 #: What modes.csv and frf.csv hold, column by column.
 MODES_COLUMNS = ("engine", "s", "mode", "frequency", "damping_ratio", "label")
 FRF_COLUMNS = ("engine", "s", "frequency", "magnitude", "phase", "real", "imag")
+#: What frf.csv adds for a servo drive: the horizontal receptance (-x per f_cx), same units.
+FRF_X_COLUMNS = ("magnitude_x", "phase_x", "real_x", "imag_x")
 
 
 #: The default budget of a map: linearizations, positions times engines (each a few
@@ -125,6 +131,9 @@ class ModesResult:
         Engine -> complex array (frf position, omega) [length/force].
     timings : dict
         Wall time per engine [s] (not written to any file).
+    frf_x : dict
+        A servo drive: engine -> the horizontal receptance (a force along -x at the cutting
+        point, the displacement along -x), like ``frf`` [length/force]; empty otherwise.
     """
 
     scenario: Scenario
@@ -136,6 +145,7 @@ class ModesResult:
     omega: np.ndarray
     frf: dict[str, np.ndarray]
     timings: dict[str, float] = field(default_factory=dict)
+    frf_x: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def units(self) -> am.DisplayUnits:
@@ -151,10 +161,14 @@ class ModesResult:
         """Where the mode shapes are drawn: the scenario's s_start and s_end [length]."""
         return {"s_start": self.scenario.motion.s_start, "s_end": self.scenario.motion.s_end}
 
-    def static_compliance(self) -> dict[str, list[float]]:
-        """Each engine's ``G(0)`` at the receptance's positions [length/force]."""
+    def static_compliance(self, horizontal: bool = False) -> dict[str, list[float]]:
+        """Each engine's ``G(0)`` at the receptance's positions [length/force] (``horizontal``:
+        a servo drive's in x)."""
         idx = am.frf_indices(len(self.positions))
-        return {e: [am.static_compliance(sy[i]) for i in idx] for e, sy in self.systems.items()}
+        way = asm.horizontal if horizontal else (lambda sy: sy)
+        return {
+            e: [am.static_compliance(way(sy[i])) for i in idx] for e, sy in self.systems.items()
+        }
 
     def agreement(self) -> dict[str, dict[str, float | int]]:
         """Each comparison pair of the registry (:func:`feeddrive_mj.engines.comparison_pairs`:
@@ -185,12 +199,14 @@ class ModesResult:
         du = self.units
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(FRF_COLUMNS)
+        w.writerow([*FRF_COLUMNS, *(FRF_X_COLUMNS if self.frf_x else ())])
         f = du.frequency_of(self.omega)
         for e, G in self.frf.items():
-            for s, g in zip(self.frf_positions, G, strict=True):
-                gs = g * du.displacement_factor
-                cols = (f, np.abs(gs), np.degrees(np.angle(gs)), gs.real, gs.imag)
+            for k, (s, g) in enumerate(zip(self.frf_positions, G, strict=True)):
+                parts = [g, self.frf_x[e][k]] if self.frf_x else [g]
+                cols = [f]
+                for gs in (x * du.displacement_factor for x in parts):
+                    cols += [np.abs(gs), np.degrees(np.angle(gs)), gs.real, gs.imag]
                 for row in zip(*cols, strict=True):
                     w.writerow([e, f"{s:.17g}", *(f"{x:.17g}" for x in row)])
         return buf.getvalue()
@@ -239,9 +255,21 @@ class ModesResult:
                     e: [c * du.displacement_factor for c in v] for e, v in compliance.items()
                 },
                 "file": "frf.csv",
+                **({"x": self._frf_x_json()} if self.frf_x else {}),
             },
             "agreement": self.agreement(),
             "provenance": provenance(self.scenario),
+        }
+
+    def _frf_x_json(self) -> dict[str, Any]:
+        factor = self.units.displacement_factor
+        return {
+            "input": "force along the paper's -x (the way f_cx acts) at the cutting point",
+            "output": "the cutting point's displacement along the paper's -x",
+            "static_compliance": {
+                e: [c * factor for c in v] for e, v in self.static_compliance(True).items()
+            },
+            "columns": list(FRF_X_COLUMNS),
         }
 
     def write(self, out_dir: str | Path, replace: bool = False) -> dict[str, Path]:
@@ -310,14 +338,15 @@ def modes_map(
         Where the engines' linearizations run, one engine per job
         (:func:`feeddrive_mj.runs.executor.map_ordered`); default 1, this process.
     """
-    refuse_servo(scenario, "feeddrive modes")
+    if scenario.drive is not None:  # before anything runs: every engine models the drive
+        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
     ends = (scenario.motion.s_start, scenario.motion.s_end)
     systems, timings = _systems(scenario, engines, (*pos, *ends), workers)
     machine = scenario.machine
     modes, shapes = {}, {}
     for name, sy in systems.items():
-        per_s = [am.modes_of(x, machine) for x in sy]
+        per_s = [asm.modes_of(x, machine) for x in sy]
         modes[name] = per_s[: len(pos)]
         shapes[name] = {"s_start": per_s[len(pos)], "s_end": per_s[len(pos) + 1]}
         systems[name] = sy[: len(pos)]
@@ -327,9 +356,14 @@ def modes_map(
     frf = {
         name: np.array([am.receptance(sy[i], omega) for i in idx]) for name, sy in systems.items()
     }
-    return ModesResult(
-        scenario, pos, systems, modes, shapes, tuple(pos[i] for i in idx), omega, frf, timings
-    )
+    frf_x = {}
+    if scenario.drive is not None:
+        frf_x = {
+            name: np.array([am.receptance(asm.horizontal(sy[i]), omega) for i in idx])
+            for name, sy in systems.items()
+        }
+    at = tuple(pos[i] for i in idx)
+    return ModesResult(scenario, pos, systems, modes, shapes, at, omega, frf, timings, frf_x)
 
 
 def modes_at(

@@ -142,9 +142,11 @@ def displaced_outline(machine: Machine, s: float, q: Sequence[float]) -> dict[st
         Geometry [length].
     s : float
         Table position [length].
-    q : sequence of 5 floats
+    q : sequence of 5 (or more) floats
         Displacement in :data:`~feeddrive_mj.contract.MODE_COORDINATES` (h5, h3, theta_B, h1,
-        theta_M) [length, rad]; zero draws the undeformed machine.
+        theta_M) [length, rad]; zero draws the undeformed machine. A servo drive's closed loop
+        adds the table's travel s (:data:`~feeddrive_mj.analysis.servo_modes.SERVO_COORDINATES`):
+        the table moves along the base by it; the drive's w is not drawn.
 
     Returns
     -------
@@ -154,7 +156,8 @@ def displaced_outline(machine: Machine, s: float, q: Sequence[float]) -> dict[st
         ``(h5 - d theta_B, h3 + x theta_B)``; a table point at u along it and z above the
         guideway line by ``(h5 + z theta_M, h3 + s theta_B + h1 + u theta_M)``.
     """
-    h5, h3, thb, h1, thm = (float(v) for v in q)
+    h5, h3, thb, h1, thm = (float(v) for v in q[:5])
+    ds = float(q[5]) if len(q) > 5 else 0.0
     L, l = machine.L, machine.l
     depth = 0.05 * L
     height = max(2.0 * machine.H, 0.1 * l)
@@ -163,7 +166,7 @@ def displaced_outline(machine: Machine, s: float, q: Sequence[float]) -> dict[st
         return (x + h5 - d * thb, d + h3 + x * thb)
 
     def table(u: float, z: float) -> tuple[float, float]:
-        return (s + u + h5 + z * thm, -z + h3 + s * thb + h1 + u * thm)
+        return (s + ds + u + h5 + z * thm, -z + h3 + s * thb + h1 + u * thm)
 
     corners = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0))
     return {

@@ -54,5 +54,10 @@ class MujocoEngine:
         return statics.linear_modes(scenario, s)
 
     def linear_systems(self, scenario: Scenario, positions: Iterable[float]) -> list[LinearSystem]:
-        """MuJoCo's linearization (A, B, C) about the static equilibrium at each position."""
+        """MuJoCo's linearization (A, B, C) about the static equilibrium at each position; with
+        ``[drive]`` the closed loop's about its rest (:mod:`.servo_linear`)."""
+        if scenario.drive is not None:
+            from feeddrive_mj.engines.mujoco import servo_linear
+
+            return servo_linear.closed_loop_systems(scenario, positions)
         return linear.linear_systems(scenario, positions)

@@ -64,6 +64,8 @@ class PinocchioEngine:
         return self._held(scenario).modes(s)
 
     def linear_systems(self, scenario: Scenario, positions: Iterable[float]) -> list[LinearSystem]:
-        """Pinocchio's linearization (A, B, C) about the static equilibrium at each position."""
+        """Pinocchio's linearization (A, B, C) about the static equilibrium at each position;
+        a servo drive is refused (one line)."""
+        refuse_servo(scenario, "engine pinocchio")
         held = self._held(scenario)
         return [held.system(float(s)) for s in positions]
