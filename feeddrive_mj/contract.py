@@ -26,7 +26,7 @@ Imports the standard library and numpy only.
 from __future__ import annotations
 
 import sys
-from typing import Any, Protocol, TypedDict
+from typing import Any, NotRequired, Protocol, TypedDict
 
 import numpy as np
 
@@ -163,6 +163,11 @@ class LinearSystem(TypedDict):
     C: np.ndarray  # (1, 2n) [length per state unit]
     equilibrium: dict[str, float]  # EQUILIBRIUM_KEYS at s
     cutting_point: tuple[float, float]  # the cutting point at the equilibrium, (x, y) [length]
+    # A servo drive's closed loop (docs/modes.md, "A servo drive"), about its rest at r = s:
+    # the state is the positions, their rates, then these controller states (z, F_m).
+    controller: NotRequired[tuple[str, ...]]
+    B_x: NotRequired[np.ndarray]  # a force along -x (the way f_cx acts) at the cutting point
+    C_x: NotRequired[np.ndarray]  # the cutting point's displacement along -x
 
 
 class Engine(Protocol):

@@ -235,3 +235,47 @@ def test_pinocchio_and_the_as_printed_reference_refuse_a_servo_map_in_one_line(t
         "(docs/drive.md, Not yet)"
     ]
     assert not out.exists()
+
+
+# ------------------------------------------------------------------------- outputs
+def test_servo_map_files_carry_the_poles_and_the_horizontal_receptance(
+    tmp_path, monkeypatch
+) -> None:
+    """modes.csv: every pole with its label (SI: Hz); frf.csv: the horizontal receptance's
+    columns after the vertical one's, exact round trip of the result's numbers; modes.json:
+    each pole's kind and participation factors, the horizontal static compliance (µm/N);
+    report.html names the closed loop. (The figures are test_modes_outputs' subject.)"""
+    import csv
+    import json
+
+    from feeddrive_mj.viz import modes as viz_modes
+
+    monkeypatch.setattr(viz_modes, "write_figures", lambda result, out: [])
+    sc = preset("si-servo-axis")
+    result = modes_map(sc, positions=[0.2], engines="mujoco")
+    out = tmp_path / "m"
+    result.write(out)
+    rows = list(csv.DictReader((out / "modes.csv").read_text().splitlines()))
+    assert len(rows) == 9
+    first = rows
+    assert [r["label"] for r in first] == [m.label for m in result.modes["mujoco"][0]]
+    assert "drive axial" in {r["label"] for r in first} and "current lag" in {
+        r["label"] for r in first
+    }
+    axial = next(r for r in first if r["label"] == "drive axial")
+    assert float(axial["frequency"]) == pytest.approx(172.29, rel=1e-4)  # Hz
+    with (out / "frf.csv").open() as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        body = list(reader)
+    assert header[-4:] == ["magnitude_x", "phase_x", "real_x", "imag_x"]
+    g_x = result.frf_x["mujoco"][0] * 1e6  # µm/N
+    got = np.array([complex(float(r[-2]), float(r[-1])) for r in body[: g_x.size]])
+    assert np.array_equal(got, g_x)
+    doc = json.loads((out / "modes.json").read_text())
+    poles = doc["map"]["mujoco"][0]["modes"]
+    assert {p["kind"] for p in poles} == {"oscillatory", "real"}
+    assert all(abs(sum(p["participation_factors"].values()) - 1.0) < 1e-12 for p in poles)
+    (g0,) = result.static_compliance(True)["mujoco"][:1]
+    assert doc["frf"]["x"]["static_compliance"]["mujoco"][0] == g0 * 1e6
+    assert "closed loop" in (out / "report.html").read_text()

@@ -145,11 +145,11 @@ def parse_drive(table: Any) -> Drive:
 
 
 def refuse_servo(scenario: Any, what: str) -> None:
-    """A one-line ScenarioError for a command that describes the ideal drive only.
+    """A one-line ScenarioError for a command or engine that describes the ideal drive only.
 
-    ``feeddrive modes`` (the held table's modes), ``feeddrive design`` and ``feeddrive video``
-    do not model the servo drive's closed loop yet (docs/drive.md, "Not yet"): a scenario with
-    ``[drive]`` is refused rather than answered for a different machine.
+    ``feeddrive design``, ``feeddrive video`` (and a mode's video), the Pinocchio engine and
+    the as-printed reference do not model the servo drive's closed loop (docs/drive.md, "Not
+    yet"): a scenario with ``[drive]`` is refused rather than answered for a different machine.
     """
     if getattr(scenario, "drive", None) is not None:
         raise ScenarioError(

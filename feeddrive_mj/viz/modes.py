@@ -58,6 +58,7 @@ class ModesData(Protocol):
     frf_positions: tuple[float, ...]
     omega: np.ndarray
     frf: dict[str, np.ndarray]
+    frf_x: dict[str, np.ndarray]
 
     @property
     def units(self) -> am.DisplayUnits: ...
@@ -108,8 +109,11 @@ def plot_frequency_map(data: ModesData) -> Figure:
             marker = MODE_MAP_MARKERS.get(engine_style_key(e) or "", {})
             ax.plot(s, f[:, k], color=MODE_LINE_COLOR, **props, **marker)
         r = ranges[k]
+        real = getattr(data.modes[engines[0]][0][k], "kind", "") == "real" if k < len(
+            data.modes[engines[0]][0]) else False  # fmt: skip
         ax.text(
-            0.01, 0.92, f"mode {k + 1}: {r['label']}   ({r['min']:.4g} .. {r['max']:.4g} "
+            0.01, 0.92, f"{'real pole' if real else 'mode'} {k + 1}: {r['label']}   "
+            f"({r['min']:.4g} .. {r['max']:.4g} "
             f"{du.frequency}, {100.0 * r['variation']:.2g} %)", transform=ax.transAxes,
             va="top", fontsize=8.5,
         )  # fmt: skip
@@ -120,10 +124,12 @@ def plot_frequency_map(data: ModesData) -> Figure:
     axes[-1, 0].set_xlabel(f"table position s [{du.length}]")
     fig.legend(handles=_engine_handles(engines), loc="upper right", ncol=2, fontsize=7.5,
                frameon=False)  # fmt: skip
-    fig.suptitle(
-        f"{data.scenario.name}: undamped natural frequencies with the table held at s",
-        fontsize=10, x=0.02, ha="left",
-    )  # fmt: skip
+    title = (
+        "closed-loop poles |lambda| at rest on r = s (real poles: 1 / time constant)"
+        if data.scenario.drive is not None
+        else "undamped natural frequencies with the table held at s"
+    )
+    fig.suptitle(f"{data.scenario.name}: {title}", fontsize=10, x=0.02, ha="left")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.975))
     return fig
 
@@ -241,29 +247,39 @@ def plot_receptance(data: ModesData) -> Figure:
 
     cmap = colormaps[FRF_POSITION_CMAP]
     colors = cmap(np.linspace(*FRF_POSITION_RANGE, max(len(data.frf_positions), 2)))
-    fig, (ax_m, ax_p) = subplots(2, 1, figsize=(8.0, 6.2), sharex=True)
-    for e, _, props in _engine_lines(engines):
-        for i, g in enumerate(data.frf[e]):
-            gs = np.asarray(g) * du.displacement_factor
-            ax_m.loglog(f, np.abs(gs), color=colors[i], **props)
-            ax_p.semilogx(f, np.degrees(np.angle(gs)), color=colors[i], **props)
-    ax_m.set_ylabel(f"|G| [{du.compliance}]")
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_yticks([-180, -135, -90, -45, 0, 45, 90, 135, 180])
-    ax_p.set_xlabel(f"frequency [{du.frequency}]")
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", lw=0.3, alpha=0.5)
+    panels = [("vertical (y per f_cy)", data.frf)]
+    if data.frf_x:  # a servo drive: the horizontal receptance beside (docs/modes.md)
+        panels.append(("horizontal (-x per f_cx: the drive's dynamic stiffness)", data.frf_x))
+    fig, axes = subplots(2, len(panels), figsize=(8.0 * len(panels), 6.2), squeeze=False)
+    for col, (title, frf) in enumerate(panels):
+        ax_m, ax_p = axes[0, col], axes[1, col]
+        ax_p.sharex(ax_m)
+        for e, _, props in _engine_lines(engines):
+            for i, g in enumerate(frf[e]):
+                gs = np.asarray(g) * du.displacement_factor
+                ax_m.loglog(f, np.abs(gs), color=colors[i], **props)
+                ax_p.semilogx(f, np.degrees(np.angle(gs)), color=colors[i], **props)
+        if len(panels) > 1:
+            ax_m.set_title(title, fontsize=9)
+        ax_m.set_ylabel(f"|G| [{du.compliance}]")
+        ax_p.set_ylabel("phase [deg]")
+        ax_p.set_yticks([-180, -135, -90, -45, 0, 45, 90, 135, 180])
+        ax_p.set_xlabel(f"frequency [{du.frequency}]")
+        for ax in (ax_m, ax_p):
+            ax.grid(True, which="both", lw=0.3, alpha=0.5)
+    ax_m, ax_p = axes[0, 0], axes[1, 0]
     handles = [
         Line2D([], [], color=colors[i], lw=1.5, label=f"s = {s:.4g} {du.length}")
         for i, s in enumerate(data.frf_positions)
     ]
     ax_m.legend(handles=handles, loc="lower left", fontsize=7.5)
     ax_p.legend(handles=_engine_handles(engines), loc="lower left", fontsize=7.5)
-    fig.suptitle(
-        f"{data.scenario.name}: receptance of the cutting point, vertical displacement per "
-        "vertical force (y down)",
-        fontsize=10,
+    what = (
+        "vertical displacement per vertical force (y down)"
+        if len(panels) == 1
+        else "the closed loop's, vertical and horizontal"
     )
+    fig.suptitle(f"{data.scenario.name}: receptance of the cutting point, {what}", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -2,9 +2,10 @@
 
 What the page shows (docs/browser.md): each mode's natural frequency against the table's
 position s, the engines overlaid (modes.png); the receptance |G| of the cutting point at the
-map's receptance positions on log-log axes (frf.png, upper panel) and its phase; the modes at
-s_start and s_end as a sortable table; mode_shapes.png itself (a drawing of the machine, not a
-plot of data), embedded.
+map's receptance positions on log-log axes (frf.png, upper panel) and its phase, and for a servo
+drive the horizontal one beside (frf.png, right); the modes at s_start and s_end as a sortable
+table (a servo drive's poles with their kind); mode_shapes.png itself (a drawing of the machine,
+not a plot of data), embedded.
 """
 
 from __future__ import annotations
@@ -44,13 +45,15 @@ def _frequency_map(data: ModesData) -> object:
     )
 
 
-def _receptance(data: ModesData) -> tuple[object, object]:
+def _receptance(data: ModesData, horizontal: bool = False) -> tuple[object, object]:
     du = data.units
     f = du.frequency_of(np.asarray(data.omega))
+    frf = data.frf_x if horizontal else data.frf
+    what = "horizontal (-x per f_cx)" if horizontal else "vertical"
     mag, phase = [], []
     for k, s in enumerate(data.frf_positions):
-        for e in engine_order(list(data.frf)):
-            g = np.asarray(data.frf[e][k]) * du.displacement_factor
+        for e in engine_order(list(frf)):
+            g = np.asarray(frf[e][k]) * du.displacement_factor
             style = engine_series(e, f, np.abs(g))
             label = f"s = {s:.3g}, {style.label}"
             color = series_color(k)
@@ -59,7 +62,7 @@ def _receptance(data: ModesData) -> tuple[object, object]:
             phase.append(Series(label, f, np.degrees(np.angle(g)), color, width, alpha))
     fig_mag = xy_figure(
         mag,
-        title="Receptance of the cutting point, |G|",
+        title=f"Receptance of the cutting point, {what}, |G|",
         x_label=f"frequency [{du.frequency}]",
         y_label=f"|G| [{du.compliance}]",
         x_log=True,
@@ -67,7 +70,7 @@ def _receptance(data: ModesData) -> tuple[object, object]:
     )
     fig_phase = xy_figure(
         phase,
-        title="Receptance, phase",
+        title=f"Receptance, {what}, phase",
         x_label=f"frequency [{du.frequency}]",
         y_label="phase [deg]",
         x_log=True,
@@ -83,8 +86,13 @@ def modes_page(data: ModesData, folder: Path) -> Page:
     du = data.units
     sc = data.scenario
     page = Page(f"Modes of {sc.name}", provenance(sc))
+    held = (
+        "The closed loop (servo drive) linearized about its rest on the reference r = s at "
+        if sc.drive is not None
+        else "The machine linearized about its static equilibrium with the table held at "
+    )
     page.text(
-        f"The machine linearized about its static equilibrium with the table held at "
+        f"{held}"
         f"{len(data.positions)} positions from s = {data.positions[0]:g} to "
         f"{data.positions[-1]:g} {du.length}; engines: {', '.join(data.modes)}."
     )
@@ -102,19 +110,30 @@ def modes_page(data: ModesData, folder: Path) -> Page:
         "displacement per vertical force at the cutting point, at each receptance position "
         "(colour), the engines overlaid; log-log axes as in the PNG, the frequency axes linked.",
     )
+    if data.frf_x:
+        page.bokeh(
+            column(*_receptance(data, True), sizing_mode="stretch_width"),
+            "The counterpart of frf.png's right column: the closed loop's horizontal "
+            "receptance, the cutting point's displacement along -x per force along -x (the way "
+            "f_cx acts): the servo drive's dynamic stiffness seen at the tool.",
+        )
+    servo = data.scenario.drive is not None
     rows = []
     for e, by_pos in data.shapes.items():
         for where, modes in by_pos.items():
             s = data.shape_positions()[where]
             for m in modes:
-                rows.append(
-                    [e, where, s, m.number, du.frequency_of(m.frequency), m.damping_ratio, m.label]
-                )
-    page.heading("Modes at the travel's ends")
+                row = [e, where, s, m.number, du.frequency_of(m.frequency), m.damping_ratio]
+                rows.append([*row, m.label, *([getattr(m, "kind", "")] if servo else [])])
+    page.heading(
+        "Poles of the closed loop at the travel's ends" if servo else "Modes at the travel's ends"
+    )
+    head = ["engine", "where", "s", "mode", f"frequency [{du.frequency}]", "damping ratio"]
     page.table(
-        ["engine", "where", "s", "mode", f"frequency [{du.frequency}]", "damping ratio", "label"],
+        [*head, "label", *(["kind"] if servo else [])],
         rows,
-        "Click a header to sort.",
+        "Click a header to sort."
+        + (" Real poles: frequency |lambda|, damping ratio 1 (docs/modes.md)." if servo else ""),
     )
     shapes = folder / "mode_shapes.png"
     if shapes.is_file():
