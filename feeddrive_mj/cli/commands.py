@@ -102,7 +102,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     """``feeddrive video``; returns the exit status."""
-    from feeddrive_mj.inputs.drive import refuse_servo
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
     from feeddrive_mj.viz.video.options import VideoOptions, check_options
@@ -129,7 +128,6 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    refuse_servo(scenario, "feeddrive video")  # before the run
     result = run(scenario, engines=args.engines, budget=args.budget, progress=True)
     facts = render_video(result, args.out, options)
     print(

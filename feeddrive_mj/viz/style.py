@@ -180,6 +180,9 @@ GHOST_RGB: RGB = (0.10, 0.85, 0.30)
 GHOST_ALPHA = 0.45
 #: The panel's MuJoCo curve and legend swatch (the solid machine keeps the model's colours).
 MUJOCO_RGB: RGB = (0.16, 0.42, 0.80)
+#: The servo drive's collar on the screw (at the drive coordinate u). Purple: nothing else in
+#: the scene is (table blue, ghost green, guideway line red, springs orange, workpiece yellow).
+DRIVE_RGB: RGB = (0.62, 0.22, 0.78)
 #: The undeformed guideway line.
 GUIDEWAY_LINE_RGB: RGB = (0.80, 0.10, 0.10)
 #: The render-only backdrop wall.

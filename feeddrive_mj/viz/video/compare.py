@@ -29,11 +29,13 @@ import numpy as np
 
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import COORDINATES
+from feeddrive_mj.inputs.drive import Drive
 from feeddrive_mj.inputs.scenario import Machine, Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.results import Response
 from feeddrive_mj.viz.finished import FinishedRun, mujoco_response
 from feeddrive_mj.viz.style import COMPARE_RGB, axis_label
+from feeddrive_mj.viz.video.drive import nut_offset, screw_nut_deflection
 from feeddrive_mj.viz.video.encode import VideoOptionError, check_output_path, encode
 from feeddrive_mj.viz.video.options import (
     VideoOptions,
@@ -91,14 +93,30 @@ def check_size(size: tuple[int, int] | str) -> tuple[int, int]:
     return w, h
 
 
-def after_stop(resp: Response, t_start: float, t_end: float) -> Response:
+def after_stop(
+    resp: Response,
+    t_start: float,
+    t_end: float,
+    machine: Machine | None = None,
+    drive: Drive | None = None,
+) -> Response:
     """The response on ``t_start <= t <= t_end``, times counted from ``t_start``, deflections
-    as deviations from the equilibrium at s_end."""
+    as deviations from the equilibrium at s_end.
+
+    A servo run's screw-nut deflection u - xi too (given its machine and drive): its rest
+    value is ``f_P / k_a`` of the equilibrium (no velocity at rest), and ``u`` is set so that
+    u - xi of the deviated coordinates is the deviation (:func:`~.drive.screw_nut_deflection`).
+    """
+    servo = resp.servo and machine is not None and drive is not None
     t = resp.time
     keep = (t >= t_start - 1e-9) & (t <= t_end + 1e-9)
     signals = {k: v[keep] for k, v in resp.signals.items()}
+    if servo:
+        dev = screw_nut_deflection(signals, machine) - resp.equilibrium_end["f_P"] / drive.k_a
     for name in DEVIATED:
         signals[name] = signals[name] - resp.equilibrium_end[name]
+    if servo:
+        signals["u"] = signals["s"] + nut_offset(signals, machine) + dev
     return replace(resp, time=t[keep] - t_start, signals=signals)
 
 
@@ -130,7 +148,9 @@ def render_comparison(
     check_comparable(a.scenario, b.scenario)
     path, (w, h) = check_output_path(out), check_size(opt.pixels)
     t_start, t_end = _window(a, b)
-    runs = [after_stop(mujoco_response(r), t_start, t_end) for r in (a, b)]
+    machine = a.scenario.machine
+    runs = [after_stop(mujoco_response(r), t_start, t_end, machine, r.scenario.drive)
+            for r in (a, b)]  # fmt: skip
     x = compare_magnification(runs, a.scenario.machine, opt.magnify)
     speed = opt.speed if opt.speed is not None else default_speed(t_end - t_start)
     panel_h = 2 * int(round(h * PANEL_FRACTION / 2))
@@ -211,7 +231,16 @@ def _panel(a, b, runs, size, x, speed, t_start, duration, peaks) -> Panel:
     ]
     legend = [(name, rgb, 1.0) for name, rgb in zip(names, COMPARE_RGB, strict=True)]
     y_label = axis_label(runs[0], "h1").replace("$h_1$", "$h_1 - h_{1,eq}$")
-    return Panel(*size, curves, duration, lines, legend, t_unit=sc.units.time, y_label=y_label)
+    # a servo run's following error beside h1 (the ideal drive has none: its table is on the
+    # program)
+    errors = [
+        Curve(c.label, r.time, r.signals["e"], c.color)
+        for c, r in zip(curves, runs, strict=True)
+        if r.servo
+    ]
+    second = (errors, axis_label(runs[0], "e")) if errors else None
+    return Panel(*size, curves, duration, lines, legend, t_unit=sc.units.time, y_label=y_label,
+                 second=second)  # fmt: skip
 
 
 def compose(halves: list[np.ndarray], panel: np.ndarray, strip: int) -> np.ndarray:

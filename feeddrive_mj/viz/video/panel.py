@@ -1,4 +1,5 @@
-"""The information panel under the 3D view: text, legend and the h1 time plot with a cursor.
+"""The information panel under the 3D view: text, legend and the h1 time plot with a cursor
+(and beside it a servo run's following error e).
 
 Everything static (scenario name, magnification, legend, the curves, axes) is drawn once with
 matplotlib's Agg canvas into an RGB array. Per frame only the cursor (a vertical line and one
@@ -28,6 +29,9 @@ from feeddrive_mj.viz.style import (
 
 #: Fraction of the panel's width taken by the text column (the plot fills the rest).
 TEXT_COLUMN = 0.30
+
+#: Gap between two plots side by side, room for the second's y-axis label [fraction of width].
+PLOT_GAP = 0.06
 
 #: Characters of the time read-out (monospace glyph atlas).
 TIME_CHARS = "0123456789.-+e "
@@ -130,6 +134,9 @@ class Panel:
         Time unit label and the plot's y-axis label.
     t_travel : float, optional
         End of the travel [time]; shaded in the plot.
+    second : (sequence of Curve, str), optional
+        A second plot beside the first, its curves and y-axis label (a servo run's following
+        error e); the two plots share the time axis, the cursor and the legend's colours.
     """
 
     def __init__(
@@ -143,30 +150,31 @@ class Panel:
         t_unit: str,
         y_label: str,
         t_travel: float | None = None,
+        second: tuple[Sequence[Curve], str] | None = None,
     ) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         self.width, self.height = width, height
         self.curves = list(curves)
+        self.second_curves = list(second[0]) if second is not None else []
         self.legend = list(legend)  # (text, colour, alpha) per entry, as drawn
         dpi = 100.0
         scale = height / 200.0  # font sizes are tuned for a 200 px panel (1280x720 video)
         fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor=PANEL_BG)
         FigureCanvasAgg(fig)
         self._draw_text(fig, lines, legend, t_unit, scale)
-        ax = self._draw_plot(fig, t_end, t_unit, y_label, t_travel, scale)
+        plots = [(self.curves, y_label)] + ([(self.second_curves, second[1])] if second else [])
+        self._axes = [
+            _AxesPixels(
+                self._draw_plot(fig, t_end, t_unit, label, t_travel, scale, curves, i, len(plots)),
+                height,
+                curves,
+            )
+            for i, (curves, label) in enumerate(plots)
+        ]
         self.background = _canvas_rgb(fig)
-        # pixel geometry of the axes (image rows count from the top)
-        bbox = ax.get_window_extent()
-        self._x0, self._x1 = bbox.x0, bbox.x1
-        self._row_top = int(np.ceil(height - bbox.y1)) + 1
-        self._row_bot = int(np.floor(height - bbox.y0)) - 1
-        self._t0, self._t1 = ax.get_xlim()
-        self._y0, self._y1 = ax.get_ylim()
-        self._ybox = (bbox.y0, bbox.y1)
         self._cursor = _to_u8(CURSOR_COLOR)
-        self._dots = [_to_u8(c.color) for c in self.curves]
         self._cursor_w = max(1, int(round(2 * scale)))
         self._dot_r = max(2, int(round(4 * scale)))
 
@@ -259,14 +267,22 @@ class Panel:
         y_label: str,
         t_travel: float | None,
         scale: float,
+        curves: Sequence[Curve],
+        index: int = 0,
+        count: int = 1,
     ) -> Any:
-        """The h1 plot right of the text column; returns its axes."""
+        """Plot ``index`` of ``count`` side by side right of the text column (the first has
+        the legend); returns its axes."""
         pt = 72.0 / fig.dpi * scale
-        ax = fig.add_axes((TEXT_COLUMN + 0.045, 0.24, 1.0 - TEXT_COLUMN - 0.06, 0.66))
+        left, width = TEXT_COLUMN + 0.045, 1.0 - TEXT_COLUMN - 0.06
+        if count > 1:  # side by side, a y-label's gap between them
+            width = (width - (count - 1) * PLOT_GAP) / count
+            left += index * (width + PLOT_GAP)
+        ax = fig.add_axes((left, 0.24, width, 0.66))
         ax.set_facecolor("white")
         if t_travel is not None:
             ax.axvspan(0.0, t_travel, color=PANEL_TRAVEL_RGB, zorder=0, lw=0)
-        for c in self.curves:
+        for c in curves:
             # The dashed reference is wider and drawn under the thin MuJoCo line, so agreement
             # shows as one line with a halo and a disagreement as two.
             lw, ls = PANEL_REFERENCE_LINE if c.dashed else PANEL_MUJOCO_LINE
@@ -284,9 +300,11 @@ class Panel:
         ax.set_ylabel(y_label, fontsize=11 * pt, labelpad=2)
         ax.tick_params(labelsize=10 * pt, length=3 * scale, pad=2)
         ax.yaxis.get_offset_text().set_fontsize(9 * pt)
-        ax.legend(
-            loc="upper right", fontsize=10 * pt, frameon=True, framealpha=0.85, handlelength=2.5
-        )
+        if index == 0:
+            ax.legend(
+                loc="upper right", fontsize=10 * pt, frameon=True, framealpha=0.85,
+                handlelength=2.5,
+            )  # fmt: skip
         if t_travel is not None:
             ax.text(
                 0.5 * t_travel,
@@ -301,28 +319,53 @@ class Panel:
         ax.grid(True, lw=0.4, color=PANEL_GRID_RGB, zorder=1)
         return ax
 
-    def t_to_col(self, t: float) -> int:
-        """Pixel column of time ``t`` in the plot."""
-        f = (t - self._t0) / (self._t1 - self._t0)
-        return int(round(self._x0 + f * (self._x1 - self._x0)))
+    def t_to_col(self, t: float, plot: int = 0) -> int:
+        """Pixel column of time ``t`` in plot ``plot`` (0: the first, 1: the second)."""
+        return self._axes[plot].t_to_col(t)
 
-    def y_to_row(self, y: float) -> int:
-        """Pixel row (from the top) of value ``y`` in the plot."""
-        f = (y - self._y0) / (self._y1 - self._y0)
-        return int(round(self.height - (self._ybox[0] + f * (self._ybox[1] - self._ybox[0]))))
+    def y_to_row(self, y: float, plot: int = 0) -> int:
+        """Pixel row (from the top) of value ``y`` in plot ``plot``."""
+        return self._axes[plot].y_to_row(y)
 
     def draw(self, out: np.ndarray, t: float) -> None:
         """Fill ``out`` (height, width, 3) with the panel at time ``t`` [time]."""
         out[...] = self.background
+        for axes in self._axes:
+            axes.draw_cursor(out, t, self._cursor, self._cursor_w, self._dot_r)
+        self.glyphs.draw(out, *self.time_xy, format_time(t))
+
+
+class _AxesPixels:
+    """The pixel geometry of one plot of the panel (image rows count from the top), its
+    curves, and its per-frame cursor: a vertical line and one dot per curve."""
+
+    def __init__(self, ax: Any, height: int, curves: Sequence[Curve]) -> None:
+        bbox = ax.get_window_extent()
+        self.height = height
+        self._x0, self._x1 = bbox.x0, bbox.x1
+        self._row_top = int(np.ceil(height - bbox.y1)) + 1
+        self._row_bot = int(np.floor(height - bbox.y0)) - 1
+        self._t0, self._t1 = ax.get_xlim()
+        self._y0, self._y1 = ax.get_ylim()
+        self._ybox = (bbox.y0, bbox.y1)
+        self.curves = list(curves)
+        self._dots = [_to_u8(c.color) for c in self.curves]
+
+    def t_to_col(self, t: float) -> int:
+        f = (t - self._t0) / (self._t1 - self._t0)
+        return int(round(self._x0 + f * (self._x1 - self._x0)))
+
+    def y_to_row(self, y: float) -> int:
+        f = (y - self._y0) / (self._y1 - self._y0)
+        return int(round(self.height - (self._ybox[0] + f * (self._ybox[1] - self._ybox[0]))))
+
+    def draw_cursor(self, out: np.ndarray, t: float, rgb: np.ndarray, w: int, r: int) -> None:
         col = self.t_to_col(t)
-        w = self._cursor_w
-        out[self._row_top : self._row_bot, max(col - w // 2, 0) : col - w // 2 + w] = self._cursor
-        r = self._dot_r
-        for c, rgb in zip(self.curves, self._dots, strict=True):
+        out[self._row_top : self._row_bot, max(col - w // 2, 0) : col - w // 2 + w] = rgb
+        for c, dot in zip(self.curves, self._dots, strict=True):
             row = self.y_to_row(float(np.interp(t, c.t, c.y)))
             row = min(max(row, self._row_top + r), self._row_bot - r)
-            out[row - r : row + r + 1, max(col - r, 0) : col + r + 1] = rgb
-        self.glyphs.draw(out, *self.time_xy, format_time(t))
+            out[row - r : row + r + 1, max(col - r, 0) : col + r + 1] = dot
 
 
 def format_time(t: float) -> str:

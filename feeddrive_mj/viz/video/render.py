@@ -18,7 +18,9 @@ their scenario, or any object with ``.scenario`` and ``.responses``
   ``models/scene.xml`` posed from the MuJoCo run with every deflection multiplied by one factor
   X, and the reference as a translucent ghost, same X.
 - A panel (:mod:`.panel`): h1 of both engines against time with a cursor, the time, the
-  scenario name, the magnification, the playback speed and a legend.
+  scenario name, the magnification, the playback speed and a legend; for a servo run also
+  the following error e of both engines beside h1, and the drive body at u in the views
+  (:mod:`.drive`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from feeddrive_mj.viz.finished import (
     mujoco_response,
 )
 from feeddrive_mj.viz.style import (
+    DRIVE_RGB,
     GHOST_ALPHA,
     GHOST_RGB,
     GUIDEWAY_LINE_RGB,
@@ -49,6 +52,7 @@ from feeddrive_mj.viz.style import (
     engine_label,
 )
 from feeddrive_mj.viz.video.backend import OffscreenRenderer
+from feeddrive_mj.viz.video.drive import DRIVE_JOINT, drive_pose
 from feeddrive_mj.viz.video.encode import VideoOptionError, check_output_path, encode
 from feeddrive_mj.viz.video.layout import layout_views, world_to_pixel
 from feeddrive_mj.viz.video.options import (
@@ -137,10 +141,21 @@ class VideoRenderer:
         self.panel_height = 2 * int(round(h * PANEL_FRACTION / 2)) if panel else 0
         self.view_height = h - self.panel_height
 
-        self.rm = build_render_model(sc.machine, (w, self.view_height), ghost=reference is not None)
+        #: A servo run: the drive body drawn at u, e(t) in the panel (docs/video.md).
+        self.servo = sc.drive is not None and mj.servo
+        self.rm = build_render_model(
+            sc.machine,
+            (w, self.view_height),
+            ghost=reference is not None,
+            drive=sc.drive if self.servo else None,
+        )
         m = self.rm.model
         self.data = mujoco.MjData(m)
         self.solid_q = joint_values(mj, self.times, self.magnify)
+        if self.servo:
+            self.solid_q[DRIVE_JOINT] = drive_pose(
+                mj, self.times, self.solid_q, self.magnify, sc.machine
+            )
         self.ghost_q = (
             joint_values(reference, self.times, self.magnify) if reference is not None else None
         )
@@ -279,6 +294,12 @@ def _make_panel(vr: VideoRenderer, mj: Response, reference: Response | None) -> 
         curves.append(Curve(ghost, reference.time, reference.signals["h1"], GHOST_RGB, dashed=True))
         legend.append((f"{ghost} (ghost)", GHOST_RGB, GHOST_ALPHA))
     legend.append(("undeformed guideway", GUIDEWAY_LINE_RGB, 1.0))
+    second = None
+    if vr.servo:  # the following error beside h1, of each engine that has one
+        legend.append(("drive at u", DRIVE_RGB, 1.0))
+        drawn = [mj] + ([reference] if reference is not None else [])
+        errors = [_error_curve(c, r) for c, r in zip(curves, drawn, strict=True) if r.servo]
+        second = (errors, axis_label(mj, "e"))
     lines = [
         sc.name,
         f"deflections \u00d7 {_format_factor(vr.magnify)}, travel s true scale",
@@ -294,7 +315,13 @@ def _make_panel(vr: VideoRenderer, mj: Response, reference: Response | None) -> 
         t_unit=sc.units.time,
         y_label=axis_label(mj, "h1"),
         t_travel=sc.motion.T,
+        second=second,
     )
+
+
+def _error_curve(h1: Curve, resp: Response) -> Curve:
+    """The following error e of one engine, drawn as its h1 curve is."""
+    return Curve(h1.label, resp.time, resp.signals["e"], h1.color, dashed=h1.dashed)
 
 
 # --------------------------------------------------------------------------------------------

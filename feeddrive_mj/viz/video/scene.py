@@ -27,10 +27,12 @@ import numpy as np
 
 from feeddrive_mj.viz.style import BACKDROP_RGB, GHOST_ALPHA, GHOST_RGB, GUIDEWAY_LINE_RGB
 from feeddrive_mj.viz.video.backend import RenderBackendError
+from feeddrive_mj.viz.video.drive import DRIVE_JOINT, add_drive, screw_nut_deflection
 from feeddrive_mj.viz.video.encode import VideoOptionError
 from feeddrive_mj.viz.video.options import check_positive, nice
 
 if TYPE_CHECKING:
+    from feeddrive_mj.inputs.drive import Drive
     from feeddrive_mj.inputs.scenario import Machine
     from feeddrive_mj.results import Response
 
@@ -65,17 +67,21 @@ def deflections(response: Response, machine: Machine) -> dict[str, np.ndarray]:
     """The spring deflections of one engine's response [length].
 
     h1 and h1 + l phi (left and right guideway interfaces), h3 and h3 + L theta_B (left and
-    right base supports) and h5 (horizontal support): the displacements X multiplies.
+    right base supports) and h5 (horizontal support): the displacements X multiplies; a servo
+    run's also the screw-nut spring's u - xi (:func:`~.drive.screw_nut_deflection`).
     """
     sig = response.signals
     phi = sig["theta_M"] - sig["theta_B"]
-    return {
+    out = {
         "h1": sig["h1"],
         "h1 + l phi": sig["h1"] + machine.l * phi,
         "h3": sig["h3"],
         "h3 + L theta_B": sig["h3"] + machine.L * sig["theta_B"],
         "h5": sig["h5"],
     }
+    if response.servo:
+        out["u - xi"] = screw_nut_deflection(sig, machine)
+    return out
 
 
 def max_rotation(responses: Sequence[Response]) -> float:
@@ -278,11 +284,12 @@ class RenderModel:
 
 
 def build_render_model(
-    machine: Machine, size: tuple[int, int], *, ghost: bool = True
+    machine: Machine, size: tuple[int, int], *, ghost: bool = True, drive: Drive | None = None
 ) -> RenderModel:
     """Compile models/scene.xml for rendering: the machine, its ghost copy and the video cameras.
 
-    Render-only changes to the spec copy: the ghost (:func:`_make_ghost`), two orthographic
+    Render-only changes to the spec copy: the ghost (:func:`_make_ghost`; the base and the
+    table), a servo drive's body (:func:`~.drive.add_drive`), two orthographic
     cameras (:data:`VIEW_CAMERAS`, placed by :mod:`.layout`), an offscreen buffer of at
     least ``size``, and a 1024 px shadow map (the scene's default 4096 px map triples the
     software renderer's frame time; at these sizes the shadows look the same).
@@ -295,12 +302,16 @@ def build_render_model(
         Largest image drawn [px].
     ghost : bool
         Attach the reference ghost.
+    drive : Drive, optional
+        A servo drive: draw its body, joint ``u`` (its qpos address in ``solid``).
     """
     import mujoco
 
     spec = _machine_spec(machine)
     if ghost:
         _make_ghost(spec)
+    if drive is not None:
+        add_drive(spec, machine, drive, GHOST_PREFIX)
     _studio(spec, machine)
     for name in VIEW_CAMERAS:
         spec.worldbody.add_camera(
@@ -311,16 +322,17 @@ def build_render_model(
     spec.visual.quality.shadowsize = SHADOW_SIZE
     model = spec.compile()
 
-    def addresses(prefix: str) -> dict[str, int]:
+    def addresses(prefix: str, extra: tuple[str, ...] = ()) -> dict[str, int]:
         out = {}
-        for name in ("s", *DEFLECTION_JOINTS):
+        for name in ("s", *DEFLECTION_JOINTS, *extra):
             jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, prefix + name)
             if jid < 0:
                 raise RenderBackendError(f"model: joint {prefix + name!r} is missing")
             out[name] = int(model.jnt_qposadr[jid])
         return out
 
-    return RenderModel(model, addresses(""), addresses(GHOST_PREFIX) if ghost else None)
+    solid = addresses("", (DRIVE_JOINT,) if drive is not None else ())
+    return RenderModel(model, solid, addresses(GHOST_PREFIX) if ghost else None)
 
 
 def joint_values(response: Response, times: np.ndarray, magnify: float) -> dict[str, np.ndarray]:
