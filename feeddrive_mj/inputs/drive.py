@@ -148,8 +148,8 @@ def refuse_servo(scenario: Any, what: str) -> None:
     """A one-line ScenarioError for a command that describes the ideal drive only.
 
     ``feeddrive modes`` (the held table's modes), ``feeddrive design`` and ``feeddrive video
-    --mode`` do not model the servo drive's closed loop yet (docs/drive.md, "Not yet"): a scenario with
-    ``[drive]`` is refused rather than answered for a different machine.
+    --mode`` do not model the servo drive's closed loop yet (docs/drive.md, "Not yet"): a
+    scenario with ``[drive]`` is refused rather than answered for a different machine.
     """
     if getattr(scenario, "drive", None) is not None:
         raise ScenarioError(
