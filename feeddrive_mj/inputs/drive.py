@@ -147,7 +147,7 @@ def parse_drive(table: Any) -> Drive:
 def refuse_servo(scenario: Any, what: str) -> None:
     """A one-line ScenarioError for a command or engine that describes the ideal drive only.
 
-    ``feeddrive design``, ``feeddrive video`` (and a mode's video), the Pinocchio engine and
+    ``feeddrive design``, ``feeddrive video --mode`` (a mode's video), the Pinocchio engine and
     the as-printed reference do not model the servo drive's closed loop (docs/drive.md, "Not
     yet"): a scenario with ``[drive]`` is refused rather than answered for a different machine.
     """
