@@ -269,16 +269,17 @@ def cmd_design(args: argparse.Namespace) -> int:
     from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
-    from feeddrive_mj.inputs.drive import refuse_servo
 
     if args.optimize_band is not None and not args.optimize:
         raise ScenarioError("--optimize-band: only with --optimize (it sets the optimizer's band)")
     confirm = {} if args.confirm is None else {"confirm": args.confirm}
     settings = Settings(
-        optimize_band=args.optimize_band or 0.0, robustness=not args.no_robustness, **confirm
+        optimize_band=args.optimize_band or 0.0,
+        robustness=not args.no_robustness,
+        settle_tolerance=args.settle_tolerance,
+        **confirm,
     )
     scenario = _scenario(args)
-    refuse_servo(scenario, "feeddrive design")  # before any run
     written = design(
         scenario,
         args.out,

@@ -319,6 +319,14 @@ def _design(sub) -> None:
         "e.g. 0.1; default 0)",
     )
     p.add_argument("--no-robustness", action="store_true", help="skip the robustness study")
+    p.add_argument(
+        "--settle-tolerance",
+        type=_positive_float,
+        default=None,
+        metavar="X",
+        help="a servo drive: the settling band the candidates are ranked by, a fraction of the "
+        "travel (default 1e-3)",
+    )
     _add_workers_arg(p)
     _add_replace_arg(p)
     _add_budget_arg(p)

@@ -11,7 +11,7 @@ between processes small.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +39,43 @@ class Task:
 
 
 @dataclass(frozen=True)
+class ServoTrack:
+    """What a design keeps of a servo run's tracking (docs/drive.md, "Outputs").
+
+    Attributes
+    ----------
+    t, e : ndarray
+        The grid from the first point at or after the stop to the end, and the following error
+        ``e = s_ref - s`` there (the settling time is measured on them, at any tolerance:
+        :func:`feeddrive_mj.analysis.servo.settling_time`) [time], [length].
+    motion_peak, at_stop : float
+        Peak ``|e|`` during the motion and ``|e(T)|`` (the grid interpolated) [length].
+    motor_peak : float
+        Peak ``|F_m|`` over the run [force].
+    """
+
+    t: np.ndarray
+    e: np.ndarray
+    motion_peak: float
+    at_stop: float
+    motor_peak: float
+
+
+def _servo_track(t: np.ndarray, sig: Mapping[str, np.ndarray], T: float) -> ServoTrack | None:
+    if "e" not in sig:  # the ideal drive: the table is on its program
+        return None
+    e = np.asarray(sig["e"], dtype=float)
+    k = int(np.searchsorted(t, T - 1e-9 * max(1.0, abs(T)), side="left"))
+    return ServoTrack(
+        t[k:].copy(),
+        e[k:].copy(),
+        _peak(e[t <= T]),
+        float(abs(np.interp(T, t, e))),
+        _peak(np.asarray(sig["F_m"], dtype=float)),
+    )
+
+
+@dataclass(frozen=True)
 class Measured:
     """What a design keeps of one run.
 
@@ -61,6 +98,8 @@ class Measured:
         The engine's static equilibrium at s_end.
     wall : float
         Wall time of the engine run [s] (not written to any deterministic output).
+    servo : ServoTrack or None
+        A servo drive's following error and motor force (None for the ideal drive).
     """
 
     residual: dict[str, float]
@@ -72,6 +111,7 @@ class Measured:
     signals: dict[str, np.ndarray] | None
     equilibrium_end: dict[str, float]
     wall: float
+    servo: ServoTrack | None = None
 
     @property
     def deviation(self) -> np.ndarray:
@@ -105,6 +145,7 @@ def measure(out: EngineOutput, T: float, keep: bool = False, wall: float = 0.0) 
         kept,
         {k: float(v) for k, v in eq1.items()},
         wall,
+        _servo_track(t, sig, T),
     )
 
 

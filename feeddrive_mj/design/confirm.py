@@ -12,12 +12,14 @@ two-engine ranking instead (every candidate and the effect diagnostics on both).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 from feeddrive_mj.design.batch import Measured, Task, nrmse_kept
 from feeddrive_mj.design.plan import Plan
 from feeddrive_mj.design.ranking import order, score
+from feeddrive_mj.design.servo import settle_order, tracking
 from feeddrive_mj.design.settings import KEPT, RANKED
 
 #: The engine that confirms (how many of the reference's best: ``Settings.confirm``).
@@ -34,6 +36,11 @@ def confirmed_names(doc: Mapping[str, Any], top: int) -> list[str]:
     paper = doc.get("against_paper", {}).get(e, {}).get("best_paper")
     if paper is not None:
         names.add(paper)
+    if "settling" in doc:  # a servo drive: the top by settling time and the paper's fastest
+        names |= set(doc["settling"]["order"][e][:top])
+        fastest = doc["settling"]["against_paper"].get(e, {}).get("fastest_paper")
+        if fastest is not None:
+            names.add(fastest)
     return [n for n in ranking if n in names]
 
 
@@ -74,7 +81,9 @@ def confirmation_section(
             "nrmse": {n: nrmse_kept(mj, ref, n) for n in KEPT},
         }
     mj_order = order(scores)
+    settling = settling_confirmation(plan, runs, doc, names, rows)
     return {
+        **settling,
         "engine": CONFIRMING,
         "ranked_by": e,
         "candidates": rows,
@@ -86,6 +95,37 @@ def confirmation_section(
         "max_nrmse": max(
             (v for r in rows.values() for v in r["nrmse"].values() if v is not None), default=0.0
         ),
+    }
+
+
+def settling_confirmation(
+    plan: Plan,
+    runs: Mapping[Hashable, Measured],
+    doc: Mapping[str, Any],
+    names: Sequence[str],
+    rows: dict[str, dict[str, Any]],
+) -> dict[str, Any]:
+    """A servo drive's part of the confirmation (empty without one): MuJoCo's tracking of each
+    confirmed candidate (into ``rows``), the largest difference of the settling times from the
+    reference's [time], and whether MuJoCo orders the subset by settling time as the reference
+    does."""
+    if "settling" not in doc:
+        return {}
+    e, tol = doc["deciding_engine"], doc["settling"]["tolerance"]
+    ref = {r["name"]: r["engines"][e]["servo"] for r in doc["candidates"]}
+    mine, worst = {}, 0.0
+    travel = plan.travel[1] - plan.travel[0]
+    for name in names:
+        mine[name] = tracking(runs[("confirm", name)], plan.T, travel, tol)
+        rows[name]["servo"] = mine[name]
+        a, b = mine[name]["settling_time"], ref[name]["settling_time"]
+        worst = max(worst, math.inf if (a is None) != (b is None) else abs((a or 0.0) - (b or 0.0)))
+    reference_order = [n for n in doc["settling"]["order"][e] if n in names]
+    mj_order = settle_order(mine)
+    return {
+        "settling_order": mj_order,
+        "same_settling_order": mj_order == reference_order,
+        "max_settling_difference": worst,
     }
 
 
@@ -120,4 +160,11 @@ def render(doc: Mapping[str, Any]) -> list[str]:
         f"{c['max_residual_difference']:.2e} relative, NRMSE at most {c['max_nrmse']:.2e}.",
         "",
     ]
+    if "same_settling_order" in c:
+        same = "the same order" if c["same_settling_order"] else "a DIFFERENT order"
+        lines += [
+            f"By settling time MuJoCo puts them in {same}; its settling times differ from the "
+            f"reference's by at most {c['max_settling_difference']:.3g} time units.",
+            "",
+        ]
     return lines

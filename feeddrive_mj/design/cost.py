@@ -56,7 +56,8 @@ def design_cost(
         total.add(per[e], stages + n_candidates + 2 * stages)  # given, ranked, the best two
     if settings.robustness:
         n_conditions = len(settings.frequency_errors) + len(settings.end_fractions)
-        robust = n_conditions * (n_candidates + stages) + 2 * len(settings.textbook_errors)
+        textbook = 0 if given[0].scenario.drive is not None else 2 * len(settings.textbook_errors)
+        robust = n_conditions * (n_candidates + stages) + textbook
         total.add(per[engines[0]], robust)
     if optimize:
         total.add(per[engines[0]], settings.optimize_evaluations * 3)

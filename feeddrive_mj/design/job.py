@@ -20,7 +20,8 @@ from typing import Any
 from feeddrive_mj import engines as engine_registry
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.design import effects as fx
-from feeddrive_mj.design.batch import Measured, Task, difference_peak, nrmse_kept, run_tasks
+from feeddrive_mj.design import servo as sv
+from feeddrive_mj.design.batch import Measured, Task, nrmse_kept, run_tasks
 from feeddrive_mj.design.candidates import Mode
 from feeddrive_mj.design.confirm import (
     CONFIRMING,
@@ -40,14 +41,9 @@ from feeddrive_mj.design.plan import (
     plan_candidates,
 )
 from feeddrive_mj.design.ranking import against, agreement, order, peak_jerk, score
-from feeddrive_mj.design.robustness import (
-    conditions,
-    textbook_base,
-    textbook_rows,
-    textbook_summary,
-)
+from feeddrive_mj.design.robustness import conditions, machine_of
+from feeddrive_mj.design.sections import robustness_section, textbook_section
 from feeddrive_mj.design.settings import KEPT, RANKED, Settings, numerics
-from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import provenance
 from feeddrive_mj.runs.executor import ExecutorLike, shared_pool
@@ -119,7 +115,11 @@ def run_design(
         raise ScenarioError("optimize_band: only with optimize=True (the optimizer's band)")
     wall0 = time.perf_counter()
     sc = resolve_scenario(scenario)
-    refuse_servo(sc, "feeddrive design")
+    if optimize and sv.is_servo(sc):  # its objective is the residual score alone
+        raise ScenarioError(
+            "--optimize: not on a servo drive ([drive]); the design ranks its candidates by "
+            "residual vibration and settling time without it (docs/design.md, A servo drive)"
+        )
     confirm = settings.confirm if engines is None else 0  # named engines: no confirmation
     engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
@@ -142,6 +142,7 @@ def run_design(
         "shapers": list(settings.shapers),
         "effect_share": fx.EFFECT_SHARE,
         "confirm": confirm,
+        **({"settle_tolerance": sv.default_tolerance(settings)} if sv.is_servo(sc) else {}),
     }
     doc["provenance"] = provenance(sc)
     timing = {
@@ -156,6 +157,7 @@ def run_design(
 
 
 POOL_ITEMS = 1024  # items a design's one pool is opened for: it has every worker asked for
+WINDOW_SETTLE = sv.WINDOW_TIME_CONSTANTS
 
 
 def _study(
@@ -171,10 +173,21 @@ def _study(
 ) -> tuple[dict[str, Any], Plan, tuple[float, float, float]]:
     """The batches of :func:`run_design` on one executor: design.json's content (without the
     numerics, settings and provenance), the plan and the times at the batches' ends."""
-    basis = modal_basis(sc, sc.motion.s_end)
-    num = numerics(sc.machine, float(basis.frequencies.min()), settings)
+    servo = sv.is_servo(sc)
+    if servo:  # the closed loop's modes; every machine's loop checked before the first run
+        conds = conditions(settings.frequency_errors, settings.end_fractions)
+        machines = [(c.label(), machine_of(c, sc)) for c in conds] if settings.robustness else []
+        sv.check_machines(sc, [("given", {}), *machines])
+        basis = None
+        settle = WINDOW_SETTLE * sv.slowest_time_constant(sc, sc.motion.s_end)
+        slowest = sv.modes_at(sc, sc.motion.s_end)[0]["frequency"]
+        num = numerics(sc.machine, slowest, settings, sv.fastest_period(sc), settle)
+    else:
+        basis = modal_basis(sc, sc.motion.s_end)
+        num = numerics(sc.machine, float(basis.frequencies.min()), settings)
     first = given_tasks(sc, engines, num)
-    confirming = (CONFIRMING, confirm + 2) if confirm else None  # top N, given, paper's best
+    # top N, given, paper's best (a servo drive: also the top N by settling, paper's fastest)
+    confirming = (CONFIRMING, (2 * confirm + 3) if servo else (confirm + 2)) if confirm else None
     design_cost(first, engines, settings, optimize, budget, bar.enabled, confirming)
     given = bar.run(first, jobs)
     doc = _given_section(sc, engines, decider, given, basis)
@@ -186,6 +199,8 @@ def _study(
     main = bar.run(main_tasks(plan), jobs)
     t2 = time.perf_counter()
     doc.update(_ranking_section(plan, main, doc))
+    if servo:
+        doc["settling"] = sv.settling_section(plan, main, doc, sv.default_tolerance(settings))
     bests = sorted({doc["ranking"][e][0] for e in engines})
     names = confirmed_names(doc, confirm) if confirm else []
     best = bar.run(best_tasks(plan, bests) + confirm_tasks(plan, names), jobs)
@@ -193,8 +208,9 @@ def _study(
     if names:
         doc["confirmation"] = confirmation_section(plan, main, best, doc, names)
     if settings.robustness:
-        doc["robustness"] = _robustness_section(plan, main, doc)
-        doc["textbook"] = _textbook_section(plan, main, basis, doc)
+        doc["robustness"] = robustness_section(plan, main, doc)
+        if not servo:  # docs/design.md, "A servo drive": no textbook check
+            doc["textbook"] = textbook_section(plan, main, basis, doc)
     t3 = time.perf_counter()
     if optimize:
         from feeddrive_mj.design.optimize import optimize_best
@@ -231,12 +247,19 @@ def _given_section(
             "cutting) or design on another scenario"
         )
     own = runs[("given", decider, names[-1] if names else FULL)]
-    c = coefficients(basis, own.deviation, own.t_state, T)
-    share = mode_shares(contributions(basis, c, ranked))
-    top = dominant_modes(share, 2)
-    modes = basis.modes()
-    for k, m in enumerate(modes):
-        m["share"] = {n: share[n][k] for n in ranked}
+    if basis is None:  # a servo drive: the closed loop's modes, fitted after the stop
+        modes = sv.fitted_shares(sc, own, T, ranked)
+        dominant = sv.dominant(modes, ranked)
+    else:
+        c = coefficients(basis, own.deviation, own.t_state, T)
+        share = mode_shares(contributions(basis, c, ranked))
+        modes = basis.modes()
+        for k, m in enumerate(modes):
+            m["share"] = {n: share[n][k] for n in ranked}
+        dominant = [
+            {"number": k + 1, **{q: modes[k][q] for q in ("frequency", "damping_ratio")}}
+            for k in dominant_modes(share, 2)
+        ]
     return {
         "scenario": sc.name,
         "machine": sc.to_dict()["machine"],
@@ -250,14 +273,7 @@ def _given_section(
         "ranked_signals": ranked,
         "given_residual": given,
         "modes_at_end": modes,
-        "dominant_modes": [
-            {
-                "number": k + 1,
-                "frequency": modes[k]["frequency"],
-                "damping_ratio": modes[k]["damping_ratio"],
-            }
-            for k in top
-        ],
+        "dominant_modes": dominant,
     }
 
 
@@ -353,67 +369,3 @@ def _best_effects(plan: Plan, main: Runs, best: Runs, names: list[str]) -> dict[
         }
         for name in names
     }
-
-
-def _robustness_section(plan: Plan, runs: Runs, doc: Mapping[str, Any]) -> dict[str, Any]:
-    """Each candidate's score and residual vibration at each condition (robustness engine),
-    normalised by the given program at the same condition (nominal where it cannot be moved
-    there), floors measured at the condition."""
-    e = plan.robust_engine
-    ranked, nominal = doc["ranked_signals"], doc["given_residual"][e]
-    friction = any(st == fx.FRICTION for st, _ in fx.stages(plan.scenario))
-    given = plan.given().name
-    conds, table = [], {c.name: {} for c in plan.candidates}
-    for cond in plan.conditions:
-        probe = runs[("robust", cond.key, plan.probe(cond))]
-        floors = {n: 0.0 for n in RANKED}
-        if friction:
-            off = runs[("probe", cond.key)]
-            floors = {n: difference_peak(probe, off, n, plan.T) for n in RANKED}
-        names = plan.at(cond)
-        norm = runs[("robust", cond.key, given)].residual if given in names else nominal
-        conds.append(
-            {
-                "key": cond.key,
-                "kind": cond.kind,
-                "value": cond.value,
-                "label": cond.label(),
-                "floors": floors,
-                "normalised_by": "given" if given in names else "given, nominal",
-            }
-        )
-        for name in names:
-            m = runs[("robust", cond.key, name)]
-            table.setdefault(name, {})[cond.key] = {
-                "score": score(m.residual, norm, floors, ranked),
-                "residual": m.residual,
-            }
-    return {"engine": e, "conditions": conds, "candidates": table}
-
-
-def _textbook_section(plan: Plan, runs: Runs, basis: Any, doc: Mapping[str, Any]) -> dict:
-    """ZV, ZVD and EI against their shortened base on the mistuned machines."""
-    e_rob = plan.robust_engine
-    k = doc["dominant_modes"][0]["number"] - 1
-    out: dict[str, Any] = {"engine": e_rob, "mode": k + 1, "shapers": {}}
-    for shaper, (shaped, short) in plan.textbook_programs().items():
-        T_b = short.program().duration
-        pairs = {}
-        for err in plan.textbook_errors():
-            if err == 0.0:
-                s_run = runs[("rank", shaped.name, e_rob)]
-            elif err in plan.settings.frequency_errors:
-                s_run = runs[("robust", f"frequency{err:+g}", shaped.name)]
-            else:
-                s_run = runs[("textbook-shaped", shaped.name, err)]
-            pairs[err] = (s_run, plan.T, runs[("textbook-base", short.name, err)], T_b)
-        rows = textbook_rows(plan.scenario, shaper, plan.modes, k, pairs, doc["ranked_signals"])
-        out["shapers"][shaper] = {
-            "shaped": shaped.name,
-            "base": short.name,
-            "base_T": T_b,
-            "rows": rows,
-            "summary": textbook_summary(rows),
-        }
-    out["base"] = textbook_base(plan.candidates)
-    return out

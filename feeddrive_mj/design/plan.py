@@ -124,7 +124,10 @@ class Plan:
         return sorted({0.0, *s.textbook_errors, *s.frequency_errors})
 
     def textbook_programs(self) -> dict[str, tuple[Candidate, Candidate]]:
-        """Shaper -> (the shaped candidate, its shortened base) of the textbook check."""
+        """Shaper -> (the shaped candidate, its shortened base) of the textbook check (none on
+        a servo drive: docs/design.md, "A servo drive")."""
+        if self.scenario.drive is not None:
+            return {}
         base = textbook_base(self.candidates)
         by_name = {c.name: c for c in self.candidates}
         out = {}

@@ -80,6 +80,9 @@ class Settings:
         With the default engines (``engines=None``: the reference decides alone): MuJoCo reruns
         its top ``confirm``, the given program and the paper's best
         (:mod:`feeddrive_mj.design.confirm`); 0: no confirmation.
+    settle_tolerance : float or None
+        A servo drive's settling band, a fraction of the travel (None: the run summary's
+        default, :data:`feeddrive_mj.analysis.servo.SETTLE_TOLERANCE`) [-].
     """
 
     frequency_errors: tuple[float, ...] = (-0.2, -0.1, 0.1, 0.2)
@@ -91,6 +94,7 @@ class Settings:
     optimize_evaluations: int = 40
     optimize_band: float = 0.0
     confirm: int = CONFIRM_TOP
+    settle_tolerance: float | None = None
 
     def __post_init__(self) -> None:
         for e in (*self.frequency_errors, *self.textbook_errors, self.optimize_band):
@@ -108,6 +112,9 @@ class Settings:
             raise ScenarioError(f"design: confirm must be >= 0, got {self.confirm}")
         if self.optimize_evaluations < 1:
             raise ScenarioError("design: optimize_evaluations must be >= 1")
+        tol = self.settle_tolerance
+        if tol is not None and not (math.isfinite(tol) and tol > 0.0):
+            raise ScenarioError(f"design: settle_tolerance must be > 0, got {tol:g}")
 
     @property
     def stiffest(self) -> float:
@@ -147,12 +154,21 @@ class Numerics:
         }
 
 
-def numerics(machine: Machine, slowest_frequency: float, settings: Settings) -> Numerics:
-    """The design's numerics for a machine whose slowest mode has this frequency [rad/time]."""
+def numerics(
+    machine: Machine,
+    slowest_frequency: float,
+    settings: Settings,
+    drive_period: float = math.inf,
+    settle_time: float = 0.0,
+) -> Numerics:
+    """The design's numerics for a machine whose slowest mode has this frequency [rad/time];
+    with a servo drive, ``drive_period`` its shortest time scale (the robustness study keeps the
+    drive as it is) and ``settle_time`` the shortest window that holds its settling [time]."""
     period = 2.0 * math.pi / (machine.natural_frequency_bound() * settings.stiffest)
+    period = min(period, drive_period)
     step = nice_floor(period / POINTS_PER_STIFFEST_PERIOD)
     substeps = math.ceil(step / (period / RK4_STEPS_PER_STIFFEST_PERIOD) - 1e-9)
-    window = max(AFTER_STOP_SHORT, WINDOW_PERIODS * 2.0 * math.pi / slowest_frequency)
+    window = max(AFTER_STOP_SHORT, WINDOW_PERIODS * 2.0 * math.pi / slowest_frequency, settle_time)
     return Numerics(step, step / substeps, REFERENCE_RTOL, _nice_ceil(window))
 
 
