@@ -63,13 +63,17 @@ class _Progress:
     """One tqdm bar on stderr over a design's runs (disabled with ``progress=False``)."""
 
     def __init__(self, enabled: bool) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(desc="design runs", unit="run", file=sys.stderr, disable=not enabled)
+        self.bar: Any = None  # opened at the first batch: a refusal before it prints one line
         self.enabled = enabled
         self.walls: dict[str, list[float]] = {}
 
     def run(self, tasks: list[Task], workers: ExecutorLike) -> dict[Hashable, Measured]:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                desc="design runs", unit="run", file=sys.stderr, disable=not self.enabled
+            )
         self.bar.total = (self.bar.total or 0) + len(tasks)
         self.bar.refresh()
         return run_tasks(tasks, workers, self._done)
@@ -83,7 +87,8 @@ class _Progress:
         return {e: {"runs": len(w), "seconds": sum(w)} for e, w in self.walls.items()}
 
     def close(self) -> None:
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run_design(
@@ -123,6 +128,11 @@ def run_design(
     confirm = settings.confirm if engines is None else 0  # named engines: no confirmation
     engines = (JUDGE,) if engines is None else tuple(engine_registry.select(engines))
     decider = engine_registry.judge(engines) or engines[0]
+    if sv.is_servo(sc):  # every machine's closed loop checked before the first run
+        conds = conditions(settings.frequency_errors, settings.end_fractions)
+        machines = [(c.label(), machine_of(c, sc)) for c in conds if c.kind == "frequency"]
+        machines = machines if settings.robustness else []
+        sv.check_machines(sc, [("given", {}), *machines])
     # loaded before the one pool's workers fork, so that they inherit them
     for name in (*engines, *([CONFIRMING] if confirm else [])):
         engine_registry.get(name)
@@ -174,10 +184,7 @@ def _study(
     """The batches of :func:`run_design` on one executor: design.json's content (without the
     numerics, settings and provenance), the plan and the times at the batches' ends."""
     servo = sv.is_servo(sc)
-    if servo:  # the closed loop's modes; every machine's loop checked before the first run
-        conds = conditions(settings.frequency_errors, settings.end_fractions)
-        machines = [(c.label(), machine_of(c, sc)) for c in conds] if settings.robustness else []
-        sv.check_machines(sc, [("given", {}), *machines])
+    if servo:  # the closed loop's modes (its stability checked by run_design)
         basis = None
         settle = WINDOW_SETTLE * sv.slowest_time_constant(sc, sc.motion.s_end)
         slowest = sv.modes_at(sc, sc.motion.s_end)[0]["frequency"]

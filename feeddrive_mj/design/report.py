@@ -86,10 +86,19 @@ def summary_lines(design_json: str | Path) -> list[str]:
             continue
         lower = ", ".join(f"{n} {v['ratio']:.3g}x" for n, v in a["signals"].items())
         lines.append(f"{engine}: best {a['best']}; against the paper's best, lower by: {lower}")
+    for engine, a in doc.get("settling", {}).get("against_paper", {}).items():
+        lines.append(
+            f"{engine}: settles fastest {a['fastest']} ({_settle(a['settling_time'])}); the "
+            f"paper's fastest {a['fastest_paper']} ({_settle(a['settling_time_paper'])})"
+        )
     if "agreement" in doc:
         agree = "agree" if doc["agreement"]["same_top"] else "DO NOT agree"
         lines.append(f"the engines {agree} on the top {doc['agreement']['top']}")
     return lines
+
+
+def _settle(ts: float | None) -> str:
+    return "not settled in the window" if ts is None else f"settling time {ts:.3g}"
 
 
 def _json(obj: Any) -> str:

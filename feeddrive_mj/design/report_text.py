@@ -6,7 +6,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from feeddrive_mj import engines as engine_registry
-from feeddrive_mj.design import confirm
+from feeddrive_mj.design import confirm, servo
 from feeddrive_mj.design.effects import EFFECT_SHARE, FRICTION
 
 
@@ -35,6 +35,7 @@ def render_markdown(doc: Mapping[str, Any]) -> str:
         _modes(doc),
         _effects(doc),
         _ranking(doc),
+        servo.render(doc),
         confirm.render(doc),
         _against(doc),
         _best_effects(doc),
@@ -82,11 +83,17 @@ def _modes(doc: Mapping[str, Any]) -> list[str]:
     dom = ", ".join(
         f"mode {m['number']} ({m['frequency']:.4g} rad/time)" for m in doc["dominant_modes"]
     )
+    how = "from the state at the stop in the modal basis"
+    if "settling" in doc:  # a servo drive
+        how = (
+            "the closed loop's oscillatory modes at rest on s_end, their amplitudes fitted "
+            "after the stop to every closed-loop pole (the real ones as decays)"
+        )
     return [
         "## The modes at s_end and what the given program leaves in them",
         "",
         "Share of each mode in the residual vibration of the given program's own part (every "
-        "effect off), from the state at the stop in the modal basis:",
+        f"effect off), {how}:",
         "",
         *_table(["mode", "frequency [rad/time]", "damping ratio", *ranked], rows),
         f"Dominant modes (the shapers are tuned to them): {dom}.",
@@ -145,6 +152,7 @@ def _ranking(doc: Mapping[str, Any]) -> list[str]:
     header += [f"{n} after" for n in doc["not_ranked"] or []]
     header += [f"{n} after" for n in ranked]
     header += ["h1 during", "theta_M during", "peak thrust", "peak jerk"]
+    header += ["settling time (#)"] if "settling" in doc else []
     if others:
         header.append("NRMSE (max)")
     rows = []
@@ -157,6 +165,7 @@ def _ranking(doc: Mapping[str, Any]) -> list[str]:
         row += [_e(en["residual"][n]) for n in (*doc["not_ranked"], *ranked)]
         row += [_e(en["during"]["h1"]), _e(en["during"]["theta_M"]), _e(en["peak_thrust"])]
         row.append("unbounded" if r["peak_jerk"] is None else _e(r["peak_jerk"]))
+        row += servo.settling_column(doc, r, e)
         if others:
             vals = [v for v in r["agreement"]["nrmse"].values() if v is not None]
             row.append(_e(max(vals)) if vals else "-")

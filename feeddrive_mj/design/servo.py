@@ -218,3 +218,73 @@ def default_tolerance(settings: Any) -> float:
     """The settings' settle tolerance, or the run summary's default."""
     tol = getattr(settings, "settle_tolerance", None)
     return SETTLE_TOLERANCE if tol is None else float(tol)
+
+
+# --------------------------------------------------------------------------------------------
+# The report
+# --------------------------------------------------------------------------------------------
+
+
+def _time(ts: float | None) -> str:
+    return "not settled" if ts is None else f"{ts:.3g}"
+
+
+def settling_column(doc: Mapping[str, Any], row: Mapping[str, Any], e: str) -> list[str]:
+    """The ranking table's settling-time cell (nothing without a servo drive)."""
+    if "settling" not in doc:
+        return []
+    en = row["engines"][e]
+    return [f"{_time(en['servo']['settling_time'])} (#{en['settling_rank']})"]
+
+
+def render(doc: Mapping[str, Any]) -> list[str]:
+    """design.md's ranking by settling time (empty without a servo drive)."""
+    st = doc.get("settling")
+    if not st:
+        return []
+    e = doc["deciding_engine"]
+    by_name = {r["name"]: r for r in doc["candidates"]}
+    rows = []
+    for i, name in enumerate(st["order"][e], start=1):
+        r = by_name[name]
+        en = r["engines"][e]
+        sv, fe = en["servo"], en["servo"]["following_error"]
+        label = name + (" (paper)" if r["paper"] else "") + (" (given)" if r["given"] else "")
+        rows.append(
+            [
+                str(i),
+                label,
+                _time(sv["settling_time"]),
+                f"{fe['at_stop']:.3e}",
+                f"{fe['after_stop_peak']:.3e}",
+                f"{fe['motion_peak']:.3e}",
+                f"{sv['motor_force_peak']:.3e}",
+                f"{en['score']:.3e} (#{en['rank']})",
+            ]
+        )
+    header = ["#", "candidate", "settling time", "|e| at stop", "peak |e| after", "peak |e|"]
+    header += ["peak F_m", "residual score (#)"]
+    lines = [
+        "## Ranking by settling time",
+        "",
+        f"A servo drive: the time after the stop until the following error |e| = |s_ref - s| "
+        f"stays below {st['tolerance']:g} of the travel ({st['band']:.3g}), on "
+        f"{e}; ties (already inside the band at the stop) by the peak |e| after the stop. "
+        f"{st['settled_at_stop'][e]} of {len(rows)} candidates are inside the band at the stop "
+        "(settling time 0). `--settle-tolerance X` sets the band.",
+        "",
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *("| " + " | ".join(r) + " |" for r in rows),
+        "",
+    ]
+    a = st["against_paper"].get(e)
+    if a:
+        lines += [
+            f"Fastest: **{a['fastest']}** (settling time {_time(a['settling_time'])}, peak |e| "
+            f"after the stop {a['after_stop_peak']:.3e}); the fastest of the paper's programs: "
+            f"{a['fastest_paper']} ({_time(a['settling_time_paper'])}, "
+            f"{a['after_stop_peak_paper']:.3e}).",
+            "",
+        ]
+    return lines

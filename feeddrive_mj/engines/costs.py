@@ -59,7 +59,33 @@ def reference(scenario: Scenario) -> Cost:
 
     sc = scenario
     rtol = sc.simulation.rtol if sc.simulation.rtol is not None else DEFAULT_RTOL
-    return Cost("reference_fev", _dop853_fev(sc, rtol), "right-hand-side evaluations")
+    fev = _servo_fev(sc, rtol) if sc.drive is not None else _dop853_fev(sc, rtol)
+    return Cost("reference_fev", fev, "right-hand-side evaluations")
+
+
+#: A servo drive's reference run (SciPy's DOP853 on the closed loop, docs/drive.md): its
+#: right-hand-side evaluations per radian of the fastest motion (the machine's or the drive's
+#: axial mode, whichever is faster) at rtol 1e-10, and how they grow as rtol falls, above and
+#: below 1e-10. Measured on servo-v0.01 (t_end 120, 4388 radians): 24 892, 47 353, 99 286 and
+#: 821 371 evaluations at rtol 1e-6, 1e-8, 1e-10 and 3e-13 (22.6 per radian at 1e-10; the
+#: growth rtol^-0.15 above it, rtol^-0.36 below, where atol nears the rounding).
+SERVO_FEV_PER_RADIAN = 25.0
+SERVO_TOLERANCE_EXPONENTS = (0.15, 0.37)
+
+
+def _servo_fev(sc: Scenario, rtol: float) -> float:
+    """A servo run's evaluations: :data:`SERVO_FEV_PER_RADIAN` per radian (the drive's axial
+    mode counted where it is faster than the machine), scaled by the tolerance."""
+    nu, mc = sc.numerics, sc.machine
+    drive = sc.drive
+    assert drive is not None
+    faster = max(0.0, drive.axial_frequency(mc.M) - mc.natural_frequency_bound())
+    radians = nu.radians + nu.t_end * faster
+    above, below = SERVO_TOLERANCE_EXPONENTS
+    ratio = REFERENCE_FEV_RTOL / rtol
+    factor = ratio**above if ratio <= 1.0 else ratio**below
+    work = SERVO_FEV_PER_RADIAN * radians + REFERENCE_FEV_PER_SEGMENT * nu.segments
+    return work * factor
 
 
 def _dop853_fev(sc: Scenario, rtol: float) -> float:

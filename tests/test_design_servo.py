@@ -1,0 +1,186 @@
+"""feeddrive design on a servo drive (docs/design.md, "A servo drive").
+
+The settling order checked against the runs' own summaries (a second path: ``feeddrive_mj.run``
+and ``analysis.servo.servo_metrics`` on the same candidate scenarios), the closed-loop modes the
+shapers tune to, an unstable gain refused before any run, the cost estimate of a servo run, the
+ordering rule by hand, and the ideal drive's design untouched by the servo parts. The design of
+servo-v0.01 with every candidate is the slow tier's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import feeddrive_mj
+from feeddrive_mj.checks import ScenarioError
+from feeddrive_mj.design.candidates import replace_sections
+from feeddrive_mj.design.report import design
+from feeddrive_mj.design.servo import closed_loop_poles, modes_at, settle_order
+from feeddrive_mj.design.settings import Settings
+from feeddrive_mj.inputs.presets import preset
+from feeddrive_mj.runs import budget
+from tests.cli_helpers import feeddrive
+
+SERVO = "servo-v0.01"
+REF = "reference:corrected"
+#: A band at which the candidates' settling times differ: every program of servo-v0.01 stops with
+#: |e| of 1.4e-5 to 3.4e-5 of the travel (docs/drive.md), inside the default 1e-3.
+TIGHT = 1e-5
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """servo-v0.01 (the cycloid, given) against the paper's asymmetric cycloid, unshaped and with
+    ZV, on the reference alone, no robustness, the tight band."""
+    out = tmp_path_factory.mktemp("design-servo")
+    settings = Settings(
+        bases=("asymmetric-r0.25",), shapers=("ZV",), robustness=False, settle_tolerance=TIGHT
+    )
+    design(SERVO, out, "reference", settings, workers=1, progress=False)
+    return out, json.loads((out / "design.json").read_text(encoding="utf-8"))
+
+
+@pytest.mark.slow
+def test_the_settling_order_is_what_the_runs_summaries_say(short):
+    """Each candidate rerun as a plain run on the design's numerics: its summary's servo block
+    (settling time at the same band, following error) is the design's, and sorting the
+    summaries gives the design's order. Tolerances: the same engine, scenario and numerics, so
+    the numbers are equal to rounding (the settling crossing interpolated on the same grid:
+    1e-9 of a time unit); the order must be exactly the same."""
+    out, doc = short
+    num, tol = doc["numerics"], doc["settings"]["settle_tolerance"]
+    assert tol == TIGHT
+    sim = {
+        "t_end": doc["T_move"] + num["window_after_stop"],
+        "output_step": num["output_step"],
+        "timestep": num["mujoco_timestep"],
+        "rtol": num["reference_rtol"],
+    }
+    summaries = {}
+    for row in doc["candidates"]:
+        sc = replace_sections(preset(SERVO), motion=row["motion"], simulation=sim)
+        res = feeddrive_mj.run(sc, "reference")
+        res.settle_tolerance = tol
+        s = res.summary()["engines"][REF]["servo"]
+        mine = row["engines"][REF]["servo"]
+        assert s["settling"]["time"] is not None and mine["settled"]
+        assert math.isclose(mine["settling_time"], s["settling"]["time"], abs_tol=1e-9)
+        fe = s["following_error"]
+        assert mine["following_error"]["motion_peak"] == pytest.approx(fe["motion_peak"], 1e-12)
+        assert mine["following_error"]["at_stop"] == pytest.approx(fe["at_stop"], rel=1e-12)
+        summaries[row["name"]] = {
+            "settling_time": s["settling"]["time"],
+            "following_error": {"after_stop_peak": fe["after_stop_peak"]},
+        }
+    order = doc["settling"]["order"][REF]
+    assert order == settle_order(summaries)
+    times = [summaries[n]["settling_time"] for n in order]
+    assert times == sorted(times) and times[0] < times[-1]  # the band separates them
+    ranks = {r["name"]: r["engines"][REF]["settling_rank"] for r in doc["candidates"]}
+    assert [n for n, _ in sorted(ranks.items(), key=lambda kv: kv[1])] == order
+    text = (out / "design.md").read_text(encoding="utf-8")
+    assert "## Ranking by settling time" in text and f"**{order[0]}**" in text
+    assert "textbook" not in doc  # no textbook check on a servo drive
+
+
+@pytest.mark.slow
+def test_the_shapers_tune_to_closed_loop_modes(short):
+    """The dominant modes are closed-loop modes at s_end (their frequencies are poles of the
+    closed loop, to rounding), and the ZV candidates are tuned to the first of them."""
+    _, doc = short
+    poles = closed_loop_poles(preset(SERVO), doc["travel"][1])
+    for m in doc["dominant_modes"]:
+        assert np.min(np.abs(np.abs(poles) - m["frequency"])) < 1e-12 * m["frequency"]
+    first = doc["dominant_modes"][0]
+    zv = next(r for r in doc["candidates"] if r["shaper"] == "ZV")
+    assert zv["motion"]["shaper"][0]["frequency"] == first["frequency"]
+    assert zv["motion"]["shaper"][0]["damping_ratio"] == first["damping_ratio"]
+
+
+def test_closed_loop_modes_are_the_poles():
+    """modes_at: the oscillatory closed-loop poles at s, by frequency; the table's pitch moves
+    from the held machine's 21.74 rad/time (docs/design.md) when the table is on the drive."""
+    sc = preset(SERVO)
+    modes = modes_at(sc, 0.8)
+    freqs = [m["frequency"] for m in modes]
+    assert freqs == sorted(freqs) and len(modes) == 6
+    osc = [p for p in closed_loop_poles(sc, 0.8) if p.imag > 0]
+    assert freqs == [abs(p) for p in osc]
+    assert all(0.0 < m["damping_ratio"] < 1.0 for m in modes)
+
+
+def test_an_unstable_gain_is_refused_before_any_run(tmp_path):
+    """Table feedback with servo-v0.01's K_v = 1 puts the axial mode's pole right of the axis
+    (docs/drive.md): the design stops with one line naming the gain, exit 2, nothing written."""
+    text = preset(SERVO).to_toml().replace('feedback = "motor"', 'feedback = "table"')
+    path = tmp_path / "unstable.toml"
+    path.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    r = feeddrive("design", str(path), "--out", str(out), "--engines", "reference")
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "drive.K_v" in lines[0] and "unstable" in lines[0], r.stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_optimize_is_refused_on_a_servo_drive(tmp_path):
+    r = feeddrive("design", "--preset", SERVO, "--out", str(tmp_path / "o"), "--optimize")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "--optimize" in lines[0], r.stderr
+
+
+def test_bad_settle_tolerance_is_one_line(tmp_path):
+    r = feeddrive("design", "--preset", SERVO, "--out", str(tmp_path / "o"),
+                  "--settle-tolerance", "-1")  # fmt: skip
+    assert r.returncode == 2 and "--settle-tolerance" in r.stderr
+    with pytest.raises(ScenarioError, match="settle_tolerance"):
+        Settings(settle_tolerance=0.0)
+
+
+@pytest.mark.parametrize("rtol", [1e-8, pytest.param(1e-6, marks=pytest.mark.slow)])
+def test_the_servo_cost_estimate_bounds_the_run(rtol):
+    """The reference's cost hook on a servo run: an upper estimate within a factor 2 at the
+    design's two tolerances (measured 1.1-1.2, feeddrive_mj/engines/costs.py), where the ideal
+    drive's rule (the machine's modes only, its own tolerance law) was 1.5 times low at 1e-8
+    and 13 times low at the default rtol."""
+    sc = replace_sections(preset(SERVO), simulation={"t_end": 120.0, "rtol": rtol})
+    res = feeddrive_mj.run(sc, "reference")
+    nfev = res.reference.info["nfev"]
+    est = budget.estimate(sc, [REF]).reference_fev
+    assert nfev <= est <= 2 * nfev, (rtol, nfev, est)
+
+
+def test_the_design_cost_is_checked_before_the_first_run(tmp_path):
+    """A budget below the design's estimate: one line before any run, the folder left empty."""
+    r = feeddrive("design", "--preset", SERVO, "--out", str(tmp_path / "o"), "--budget", "1e-4")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "--budget" in lines[0], r.stderr
+
+
+def test_the_settling_order_by_hand():
+    rows = {
+        "late": {"settling_time": 2.0, "following_error": {"after_stop_peak": 1e-5}},
+        "never": {"settling_time": None, "following_error": {"after_stop_peak": 1e-6}},
+        "inside-b": {"settling_time": 0.0, "following_error": {"after_stop_peak": 3e-7}},
+        "inside-a": {"settling_time": 0.0, "following_error": {"after_stop_peak": 2e-7}},
+        "early": {"settling_time": 0.5, "following_error": {"after_stop_peak": 9e-5}},
+    }
+    assert settle_order(rows) == ["inside-a", "inside-b", "early", "late", "never"]
+
+
+def test_the_ideal_design_has_no_servo_part(tmp_path):
+    """Without [drive] the design's output has none of the servo keys, the held machine's modes
+    and the textbook section (whose content is the ideal design's, unchanged)."""
+    settings = Settings(bases=("cycloidal",), shapers=("ZV",), frequency_errors=(0.1,),
+                        end_fractions=(), textbook_errors=(), confirm=0)  # fmt: skip
+    design("cycloidal-v0.04", tmp_path, "reference", settings, workers=1, progress=False)
+    doc = json.loads((tmp_path / "design.json").read_text(encoding="utf-8"))
+    assert "settling" not in doc and "settle_tolerance" not in doc["settings"]
+    assert all("servo" not in e for r in doc["candidates"] for e in r["engines"].values())
+    assert doc["textbook"]["shapers"]
+    assert [m["number"] for m in doc["dominant_modes"]] == [2, 5]
+    assert "settling" not in (tmp_path / "design.md").read_text(encoding="utf-8")
