@@ -102,15 +102,18 @@ def test_the_shapers_tune_to_closed_loop_modes(short):
 
 
 def test_closed_loop_modes_are_the_poles():
-    """modes_at: the oscillatory closed-loop poles at s, by frequency; the table's pitch moves
-    from the held machine's 21.74 rad/time (docs/design.md) when the table is on the drive."""
+    """modes_at (the modal provider, what a shaper's ``mode = N`` resolves to): the oscillatory
+    closed-loop poles at s, by frequency, the poles the fit uses (the same matrix's
+    eigenvalues: equal to 1e-12 relative, rounding of two eigen solvers); the table's pitch
+    moves from the held machine's 21.74 rad/time to 21.16 when the table is on the drive."""
     sc = preset(SERVO)
     modes = modes_at(sc, 0.8)
     freqs = [m["frequency"] for m in modes]
     assert freqs == sorted(freqs) and len(modes) == 6
     osc = [p for p in closed_loop_poles(sc, 0.8) if p.imag > 0]
-    assert freqs == [abs(p) for p in osc]
+    assert np.allclose(freqs, [abs(p) for p in osc], rtol=1e-12, atol=0.0)
     assert all(0.0 < m["damping_ratio"] < 1.0 for m in modes)
+    assert modes[4]["frequency"] == pytest.approx(21.16, abs=0.01)
 
 
 def test_an_unstable_gain_is_refused_before_any_run(tmp_path):

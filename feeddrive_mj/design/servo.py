@@ -56,10 +56,11 @@ def modes_at(scenario: Scenario, s: float) -> list[dict[str, float]]:
     """The closed loop's oscillatory modes at ``s`` from the modal provider (mode N = entry
     N - 1: what a shaper's ``mode = N`` resolves to): ``mode``, ``frequency``,
     ``damping_ratio``."""
-    osc = [p for p in closed_loop_poles(scenario, s) if p.imag > 0.0]
+    from feeddrive_mj.engines import reference_modes
+
     return [
-        {"mode": k + 1, "frequency": float(abs(p)), "damping_ratio": float(-p.real / abs(p))}
-        for k, p in enumerate(osc)
+        {"mode": k + 1, "frequency": float(m["frequency"]), "damping_ratio": m["damping_ratio"]}
+        for k, m in enumerate(reference_modes(scenario, s))
     ]
 
 
