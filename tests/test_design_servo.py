@@ -187,3 +187,25 @@ def test_the_ideal_design_has_no_servo_part(tmp_path):
     assert doc["textbook"]["shapers"]
     assert [m["number"] for m in doc["dominant_modes"]] == [2, 5]
     assert "settling" not in (tmp_path / "design.md").read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_the_full_servo_design_finds_what_the_docs_say(tmp_path):
+    """Every candidate of servo-v0.01, the tight band, the reference ranking and MuJoCo
+    confirming (docs/design.md, "servo-v0.01"): the fastest to settle is the asymmetric cycloid
+    with the two-mode shaper, 1.25 against the paper's fastest 2.41; MuJoCo orders its reruns
+    as the reference does, by score and by settling time. Thresholds: the settling ratio
+    measured 1.92 (need > 1.5: a wrong settling measure or shaper tuning moves it by far more);
+    the engines' settling times measured within 1.5e-8 (their NRMSE ~1e-7 over a decay of
+    time constant 3: 1e-6 bounds it with margin)."""
+    settings = Settings(robustness=False, settle_tolerance=TIGHT)
+    design(SERVO, tmp_path, settings=settings, workers=2, progress=False)
+    doc = json.loads((tmp_path / "design.json").read_text(encoding="utf-8"))
+    a = doc["settling"]["against_paper"][REF]
+    assert a["fastest"] == "asymmetric-r0.25+2-mode" and a["fastest_paper"] == "asymmetric-r0.25"
+    assert a["settling_time_paper"] / a["settling_time"] > 1.5, a
+    assert doc["ranking"][REF][0] == a["fastest"]  # also the quietest
+    c = doc["confirmation"]
+    assert c["same_order"] and c["same_settling_order"], c
+    assert c["max_settling_difference"] < 1e-6
+    assert [m["number"] for m in doc["dominant_modes"]] == [2, 5]
