@@ -263,7 +263,9 @@ def render(doc: Mapping[str, Any]) -> list[str]:
                 f"{en['score']:.3e} (#{en['rank']})",
             ]
         )
-    header = ["#", "candidate", "settling time", "|e| at stop", "peak |e| after", "peak |e|"]
+    e_abs = "\\|e\\|"  # a pipe escaped inside a Markdown table
+    header = ["#", "candidate", "settling time", f"{e_abs} at stop", f"peak {e_abs} after"]
+    header += [f"peak {e_abs} during"]
     header += ["peak F_m", "residual score (#)"]
     lines = [
         "## Ranking by settling time",
