@@ -104,6 +104,25 @@ def test_page_is_self_contained(tmp_path):
     assert "Bokeh" in text and "cdn.bokeh.org" not in text
 
 
+def test_a_run_page_written_twice_is_the_same_bytes(tmp_path):
+    """The page's bytes are a function of the run: Bokeh's ids (a process-wide counter, random
+    document and element UUIDs) are the page's own (viz/html/page.py, ``components``)."""
+    import feeddrive_mj
+    from feeddrive_mj.viz.html.run import write_run_page
+
+    sc = feeddrive_mj.preset("cycloidal-v0.04").replace(simulation={"t_end": 25.0})
+    result = feeddrive_mj.run(sc, engines="reference")
+    summary = result.summary()
+    first = write_run_page(tmp_path / "a", sc, result.responses, summary).read_bytes()
+    other = Page("another page, between the two")  # advances Bokeh's id counter
+    t = np.linspace(0.0, 1.0, 5)
+    other.bokeh(xy_figure([engine_series("mujoco", t, t)], title="t", x_label="x", y_label="y"))
+    other.render()
+    second = write_run_page(tmp_path / "b", sc, result.responses, summary).read_bytes()
+    assert b'id="root-m' in first and b"Bokeh" in first
+    assert first == second
+
+
 def test_replay_clock_plays_pauses_seeks_and_stops_at_the_end():
     c = ReplayClock(0.0, 120.0, speed=10.0)
     assert c.time(5.0) == 0.0  # paused at the start

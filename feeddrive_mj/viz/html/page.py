@@ -45,6 +45,45 @@ def _bokeh_resources() -> Any:
     return Resources(mode="inline", components=["bokeh", "bokeh-widgets", "bokeh-tables"])
 
 
+def components(models: Mapping[str, Any]) -> tuple[str, dict[str, str]]:
+    """Bokeh's ``bokeh.embed.components`` for models of no document, with ids of the page's own.
+
+    Bokeh names each model by a process-wide counter and the document and its root elements by
+    random UUIDs, so the same page written twice would differ in its ids. Here every model (and
+    the document's config) is numbered in the order Bokeh's ``collect_models`` walks them from
+    the roots, the document is
+    ``doc`` and the roots ``root-<key>``: the page's bytes are a function of its content
+    (tests/test_html.py writes one page twice). Returns the ``<script>`` and one ``<div>`` per key.
+    """
+    from bokeh.core.templates import MACROS, ROOT_DIV
+    from bokeh.core.types import ID
+    from bokeh.document import Document
+    from bokeh.embed.bundle import Script, bundle_for_objs_and_resources
+    from bokeh.embed.elements import script_for_render_items
+    from bokeh.embed.util import RenderItem
+    from bokeh.model import collect_models
+
+    roots = list(models.values())
+    if any(m.document is not None for m in roots):
+        raise ValueError("components: a model of the page belongs to a document already")
+    doc = Document()
+    # before the roots join the document (it indexes them by id); its config is not indexed
+    for k, m in enumerate(collect_models(*roots, doc.config)):
+        m._id = ID(f"p{1000 + k}")
+    for m in roots:
+        doc.add_root(m)
+    doc.validate()
+    item = RenderItem(docid=ID("doc"), roots={m: ID(f"root-{key}") for key, m in models.items()})
+    bundle = bundle_for_objs_and_resources(None, None)  # as Bokeh's components: no resources
+    bundle.add(Script(script_for_render_items({ID("doc"): doc.to_json(deferred=False)}, [item])))
+    script = bundle.scripts(tag=True)
+    divs = {
+        key: ROOT_DIV.render(root=root, macros=MACROS)
+        for key, root in zip(models, item.roots, strict=True)
+    }
+    return script, divs
+
+
 def data_uri(path: Path) -> str:
     """The file as a ``data:`` URI (base64)."""
     kind = MEDIA_TYPES.get(path.suffix.lower())
@@ -178,8 +217,6 @@ class Page:
 
     def render(self) -> str:
         """The page's HTML text."""
-        from bokeh.embed import components
-
         models = {f"m{k}": obj for k, (kind, obj) in enumerate(self._blocks) if kind == "bokeh"}
         script, divs = components(models) if models else ("", {})
         body = []
