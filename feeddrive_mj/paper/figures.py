@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -288,12 +288,16 @@ def write_figures(
             path = out / f"{spec.name}.{fmt}"
             last = i == len(formats) - 1
             files.append(save_figure(fig, path, meta, close=last).name)
-        written.append(
-            {
-                "name": spec.name,
-                "paper": spec.paper,
-                "caption": f"Counterpart of the paper's {spec.paper}: {spec.title}",
-                "files": files,
-            }
-        )
+        written.append({**figure_record(spec), "files": files})
     return written
+
+
+def figure_record(spec: FigureSpec, formats: Sequence[str] = ("png", "svg")) -> dict[str, Any]:
+    """What :func:`write_figures` returns for ``spec``, known before it is drawn: ``name``,
+    ``paper`` figure, ``caption`` and the ``files`` it writes in ``formats``."""
+    return {
+        "name": spec.name,
+        "paper": spec.paper,
+        "caption": f"Counterpart of the paper's {spec.paper}: {spec.title}",
+        "files": [f"{spec.name}.{fmt}" for fmt in formats],
+    }

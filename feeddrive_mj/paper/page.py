@@ -57,12 +57,28 @@ def figure_panels(spec: paper_figures.FigureSpec, results: Mapping[str, RunResul
     return panels
 
 
+class ReportPage:
+    """Task: ``out/report.html`` from the paper figures' panels, cut from the runs when the task
+    is made (:func:`figure_panels`: a few signals' windows, not every signal of every run, go
+    to the worker that writes it), and the report's parameters and provenance."""
+
+    def __init__(self, out: Path, results: Mapping[str, RunResult], report: Mapping[str, Any]):
+        self.md = out / "report.md"
+        self.figures = {
+            f"figures/{spec.name}.png": figure_panels(spec, results)
+            for spec in paper_figures.FIGURES
+        }
+        self.provenance = {
+            "parameters": report.get("parameters", {}),
+            **report.get("provenance", {}),
+        }
+
+    def __call__(self) -> Path:
+        return write_reproduce_page(self.md, self.figures, self.provenance)
+
+
 def write_report_page(
     out: Path, results: Mapping[str, RunResult], report: Mapping[str, Any]
 ) -> Path:
     """Write ``out/report.html`` beside ``out/report.md``; returns its path."""
-    figures = {
-        f"figures/{spec.name}.png": figure_panels(spec, results) for spec in paper_figures.FIGURES
-    }
-    prov = {"parameters": report.get("parameters", {}), **report.get("provenance", {})}
-    return write_reproduce_page(out / "report.md", figures, prov)
+    return ReportPage(out, results, report)()

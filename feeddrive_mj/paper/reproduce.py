@@ -40,19 +40,20 @@ from feeddrive_mj.paper.experiments import (
     run_engines,
     sensitivity_scenarios,
 )
-from feeddrive_mj.paper.page import write_report_page
+from feeddrive_mj.paper.page import ReportPage, write_report_page
 from feeddrive_mj.paper.report import (
     build_report,
     frequency_map_entry,
     render_markdown,
 )
 from feeddrive_mj.provenance import atomic_write_text
-from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool
+from feeddrive_mj.runs.executor import ExecutorLike, map_ordered, shared_pool, submit_each
 from feeddrive_mj.runs.modes import modes_map
 from feeddrive_mj.runs.output import REPRODUCE_FILES, staged_folder
 from feeddrive_mj.runs.result import RunResult
 from feeddrive_mj.runs.runner import run_groups
 from feeddrive_mj.viz.modes import plot_frequency_map, save_both
+from feeddrive_mj.viz.plots import load_drawing
 from feeddrive_mj.viz.style import drawn_engines
 
 # --------------------------------------------------------------------------------------------
@@ -261,44 +262,35 @@ class _Clock:
         }
 
 
-def _runs_files_figures(
+def _engine_runs(
     scenarios: Sequence[Scenario],
     var: Sequence[tuple[str, float, Scenario]],
-    out: Path,
-    workers: int | None,
+    pool: ExecutorLike,
     clock: _Clock,
     names: Sequence[str] = ENGINES,
-) -> tuple[
-    dict[str, RunResult], list[tuple[str, float, RunResult]], list[dict[str, Any]], dict[str, Any]
-]:
-    """The engine runs, then the run files, the figures and the frequency map, in one pool.
+) -> tuple[dict[str, RunResult], list[tuple[str, float, RunResult]]]:
+    """The engine runs as one batch, MuJoCo (the longest runs) first, the short sensitivity
+    runs last: the paper runs by preset and the sensitivity runs ``(key, value, result)``."""
+    paper_runs, var_results = run_groups(
+        [(scenarios, list(names)), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
+        pool,
+        clock.on_done,
+    )
+    results = {r.scenario.name: r for r in paper_runs}
+    return results, [(k, v, r) for (k, v, _), r in zip(var, var_results, strict=True)]
 
-    Returns the paper runs by preset, the sensitivity runs ``(key, value, result)``, the
-    figures' records (in :data:`paper_figures.FIGURES` order) and the frequency map's entry.
-    """
-    with shared_pool(workers, len(scenarios) * len(names) + len(var)) as pool:
-        # One batch, MuJoCo (the longest runs) first, the short sensitivity runs last.
-        paper_runs, var_results = run_groups(
-            [(scenarios, list(names)), ([v[2] for v in var], [SENSITIVITY_ENGINE])],
-            pool,
-            clock.on_done,
-        )
-        results = {r.scenario.name: r for r in paper_runs}
-        sens_runs = [(k, v, r) for (k, v, _), r in zip(var, var_results, strict=True)]
-        clock.phase("engines")
 
-        # The run files and the figures are independent: the same pool, longest tasks first
-        # (figures with two panels, one panel, then the run files).
-        specs = sorted(paper_figures.FIGURES, key=lambda spec: -len(spec.panels))
-        tasks: list[Callable[[], Any]] = [
-            _FrequencyMap(scenarios[0], out / "figures"),  # the presets share the machine
-            *(_DrawFigure(figure_inputs(results, spec), spec, out / "figures") for spec in specs),
-            *(_WriteRun(result, out / "runs" / name) for name, result in results.items()),
-        ]
-        fmap, *done = call_tasks(tasks, pool)
-        drawn = {d["name"]: d for d in done if isinstance(d, dict)}
-        clock.phase("run files and figures")
-    return results, sens_runs, [drawn[spec.name] for spec in paper_figures.FIGURES], fmap
+def _drawing_tasks(
+    results: Mapping[str, RunResult], scenario: Scenario, out: Path
+) -> list[Callable[[], Any]]:
+    """The frequency map (first: the report needs its entry), the figures (two panels before
+    one) and the run files: independent tasks, longest first."""
+    specs = sorted(paper_figures.FIGURES, key=lambda spec: -len(spec.panels))
+    return [
+        _FrequencyMap(scenario, out / "figures"),  # the presets share the machine
+        *(_DrawFigure(figure_inputs(results, spec), spec, out / "figures") for spec in specs),
+        *(_WriteRun(result, out / "runs" / name) for name, result in results.items()),
+    ]
 
 
 def reproduce(
@@ -349,26 +341,41 @@ def _reproduce_into(
     sensitivity: bool,
     names: Sequence[str] = ENGINES,
 ) -> None:
-    """:func:`reproduce`'s work, into the temporary folder ``out`` that becomes ``target``."""
+    """:func:`reproduce`'s work, into the temporary folder ``out`` that becomes ``target``.
+
+    One pool runs the engines, then the frequency map, the figures, the run files and (without
+    video) report.html, while this process judges the claims and writes the report.
+    """
 
     scenarios = paper_scenarios()
     var = sensitivity_scenarios() if sensitivity else []
-    # The engines (their modules, the reference's compiled kernels) are loaded here, before
-    # the workers fork, so that every worker inherits them instead of loading them again.
+    # The engines (their modules, the reference's compiled kernels) and the drawing libraries
+    # are loaded here, before the workers fork, so that every worker inherits them instead of
+    # loading them again.
     for name in dict.fromkeys((*names, SENSITIVITY_ENGINE)):
         engine_registry.get(name)
+    load_drawing()
     clock.phase("start")
-    results, sens_runs, figures, fmap = _runs_files_figures(
-        scenarios, var, out, workers, clock, names
-    )
+    with shared_pool(workers, len(scenarios) * len(names) + len(var)) as pool:
+        results, sens_runs = _engine_runs(scenarios, var, pool, clock, names)
+        clock.phase("engines")
+        fmap, *drawing = submit_each(_call, _drawing_tasks(results, scenarios[0], out), pool)
 
-    modes = linear_modes(scenarios[0], engines=names)  # the presets share the machine
-    claim_list = claims_mod.judge_engines(results, modes)
-    sens = sensitivity_study(sens_runs, claim_list) if sensitivity else None
-    report = build_report(results, claim_list, modes, sens, figures, fmap)
-    report_json = atomic_write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
-    report_md = atomic_write_text(out / "report.md", render_markdown(report))
-    clock.phase("report")
+        modes = linear_modes(scenarios[0], engines=names)  # the presets share the machine
+        claim_list = claims_mod.judge_engines(results, modes)
+        sens = sensitivity_study(sens_runs, claim_list) if sensitivity else None
+        figures = [paper_figures.figure_record(spec) for spec in paper_figures.FIGURES]
+        report = build_report(results, claim_list, modes, sens, figures, fmap())
+        report_json = atomic_write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+        report_md = atomic_write_text(out / "report.md", render_markdown(report))
+        clock.phase("report")
+        pages = [] if video else submit_each(_call, [ReportPage(out, results, report)], pool)
+        drawn = [d for d in (done() for done in drawing) if isinstance(d, dict)]
+        if sorted(drawn, key=lambda d: d["name"]) != sorted(figures, key=lambda d: d["name"]):
+            raise RuntimeError("reproduce: the figures written are not those the report names")
+        for page in pages:
+            page()
+        clock.phase("run files, figures" + ("" if video else " and page"))
 
     if video:
         from feeddrive_mj.viz.video.render import render_video
@@ -376,9 +383,8 @@ def _reproduce_into(
         for name, result in results.items():
             render_video(result, out / "videos" / f"{name}.mp4")
             clock.say(f"video {name}")
-        clock.phase("videos")
-    write_report_page(out, results, report)
-    clock.phase("page")
+        write_report_page(out, results, report)  # after the videos: it embeds them
+        clock.phase("videos and page")
 
     timing = clock.timing(workers)
     atomic_write_text(out / "timing.json", json.dumps(timing, indent=2) + "\n")

@@ -20,6 +20,7 @@ to processes, never to threads of one process: Dask workers run one thread each.
 from __future__ import annotations
 
 import ctypes
+import functools
 import itertools
 import logging
 import multiprocessing as mp
@@ -147,6 +148,20 @@ def map_ordered(fn: Callable[[T], R], items: Sequence[T], executor: ExecutorLike
     for i, value in map_unordered(fn, items, executor):
         out[i] = value
     return out
+
+
+def submit_each(
+    fn: Callable[[T], R], items: Sequence[T], executor: ExecutorLike = None
+) -> list[Callable[[], R]]:
+    """Start ``fn(item)`` for every item now and return, per item, a function that waits for
+    its result (raising its exception).
+
+    On an ``Executor`` (a :func:`shared_pool`) the calls run while the caller goes on with its
+    own work; with a serial choice each call runs when its result is first asked for (ask once).
+    """
+    if isinstance(executor, Executor):
+        return [executor.submit(fn, item).result for item in items]
+    return [functools.partial(fn, item) for item in items]
 
 
 def _submit(

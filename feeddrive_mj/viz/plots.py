@@ -112,3 +112,19 @@ def save_response_figure(
     names = SERVO_PLOT_SIGNALS if servo else PLOT_SIGNALS
     fig = plot_responses(responses, names=names, scenario=scenario)
     return save_figure(fig, path, provenance_metadata(scenario))
+
+
+def load_drawing() -> None:
+    """Import what the figures and the report.html pages draw with: matplotlib's PNG and SVG
+    backends and its font list, Bokeh's models, layouts and embedding. A job that forks
+    workers calls it first, so that they inherit the modules instead of importing them each."""
+    import bokeh.embed  # noqa: F401
+    import bokeh.layouts  # noqa: F401
+    import bokeh.models  # noqa: F401
+    import bokeh.plotting  # noqa: F401
+    import bokeh.resources  # noqa: F401
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.backends.backend_svg  # noqa: F401
+    from matplotlib import font_manager
+
+    font_manager.findfont("DejaVu Sans")  # loads the font list
