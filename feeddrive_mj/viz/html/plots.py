@@ -134,6 +134,8 @@ def xy_figure(
             renderers.append(
                 fig.line("x", "y", source=src, line_dash=s.dash, line_width=s.width, **style)
             )
+    for r in renderers:  # no selection tool, no muting legend: BokehJS derives them if asked
+        r.nonselection_glyph = r.muted_glyph = "auto"
     for v in vlines:
         fig.add_layout(Span(location=v, dimension="height", **HTML_STOP_LINE))
     fig.add_tools(
