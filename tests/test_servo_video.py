@@ -257,3 +257,28 @@ def test_a_mode_video_of_a_servo_scenario_is_one_line(tmp_path):
     )  # fmt: skip
     assert_one_line_error(proc, "drive:", "does not model a servo drive")
     assert not list(tmp_path.iterdir())
+
+
+# imageio's legacy ffmpeg reader leaves closing its pipes to the garbage collector.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+@pytest.mark.filterwarnings("ignore::ResourceWarning")
+@pytest.mark.slow
+@pytest.mark.usefixtures("backend")
+def test_feeddrive_video_of_a_servo_scenario_writes_every_frame_with_the_drive(tmp_path):
+    """The command runs both engines on a servo scenario and writes the video: every frame,
+    the drive's purple collar in the decoded close-up."""
+    import imageio.v2
+
+    path = tmp_path / "servo.toml"
+    path.write_text(_servo_scenario().to_toml())
+    out = tmp_path / "servo.mp4"
+    proc = feeddrive("video", str(path), "--out", str(out), "--size", "320x180", "--fps", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert "wrote" in proc.stdout
+    reader = imageio.v2.get_reader(str(out))
+    frames = [f for f in reader]
+    reader.close()
+    speed = 0.6  # default_speed(8): the 1-1.2-1.5-... value nearest 8 / 12
+    assert len(frames) == math.floor(8.0 * 2 / speed + 1e-9) + 1
+    # H.264 blurs the colours: the collar's purple is checked with the mask's margins
+    assert _purple(frames[len(frames) // 2]).sum() > 5, "no drive collar in the video"
