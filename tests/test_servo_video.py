@@ -157,6 +157,34 @@ def test_the_drive_collar_is_where_u_puts_it_with_the_deflection_magnified(resul
     assert np.ptp(gaps) > MIN_DEFLECTION_SPREAD_PX, f"u - xi moves the collar {np.ptp(gaps):.1f} px"
 
 
+def _green_pixels(img: np.ndarray) -> int:
+    """Pixels of the ghost's green (tests/test_render.py: nothing else in the scene is green)."""
+    rgb = img.astype(int)
+    return int(((rgb[..., 1] - rgb[..., 0] > 40) & (rgb[..., 1] - rgb[..., 2] > 25)).sum())
+
+
+@pytest.mark.usefixtures("backend")
+def test_the_ghost_drive_shows_where_the_engines_u_differ_and_hides_where_they_agree(result):
+    machine = result.scenario.machine
+    magnify = 100.0
+    counts = {}
+    for name, du in (("same", 0.0), ("shifted", 0.1 * machine.l / magnify)):
+        responses = dict(result.responses)
+        mj = responses["mujoco"]
+        # the reference is MuJoCo's response, its drive moved by du (0.1 l drawn)
+        responses["reference:corrected"] = Response(
+            "reference:corrected", mj.time, {**mj.signals, "u": mj.signals["u"] + du}, mj.units
+        )
+        kw = dict(scenario=result.scenario, fps=FPS, magnify=magnify, panel=False)
+        with VideoRenderer(responses, SIZE, **kw) as vr:
+            assert vr.rm.ghost is not None and drive.DRIVE_JOINT in vr.rm.ghost
+            counts[name] = _green_pixels(vr.render_view(vr.n_frames // 2))
+    # The collar is ~ 10 x 21 px in the 480x270 close-up; moved by 0.1 l (24 px) its ghost
+    # shows whole. Agreement leaves at most stray edge pixels.
+    assert counts["shifted"] > 100, counts
+    assert counts["same"] < 0.1 * counts["shifted"], counts
+
+
 @pytest.mark.usefixtures("backend")
 def test_the_panel_plots_the_following_error_of_each_engine(result):
     mj = result.mujoco

@@ -99,29 +99,21 @@ def drive_pose(
     return np.asarray(drawn["s"]) + nut_offset(drawn, machine) + magnify * dev
 
 
-def add_drive(spec: Any, machine: Machine, drive: Drive, ghost_prefix: str) -> None:
+def add_drive(
+    spec: Any, machine: Machine, drive: Drive, ghost: tuple[str, list[float], float] | None
+) -> None:
     """Add the drive body of ``models/servo.xml`` to the render spec, drawn (module docstring).
 
     The drive's numbers are applied as a run applies them
     (:func:`~feeddrive_mj.engines.mujoco.servo_model.apply_drive`); its actuators, keyframe
     and sensors are dropped (nothing is simulated), and the body is attached under its own
-    names (``drive``, ``u``, ``drive_collar``, ``drive_nut``). Modifies ``spec`` in place.
+    names (``drive``, ``u``, ``drive_collar``, ``drive_nut``). With ``ghost`` = (prefix, RGBA,
+    shrink) a second copy (the ghost's drive, joint ``prefix + "u"``) carries only its collar,
+    in that colour, ``shrink`` smaller so that it hides inside the solid's where the engines
+    agree. Modifies ``spec`` in place.
     """
-    from feeddrive_mj.engines.mujoco import model as fd_model
-    from feeddrive_mj.engines.mujoco.servo_model import apply_drive
-
-    servo = fd_model.load_spec(servo=True)
-    fd_model.apply_machine(servo, machine)
-    apply_drive(servo, machine, drive)
-    for el in [*servo.actuators, *servo.keys, *servo.sensors]:
-        servo.delete(el)
-    prefix = "servo/"  # attach copies every asset: prefixed, then the copies are dropped
-    body = spec.worldbody.add_frame().attach_body(servo.body("drive"), prefix, "")
-    body.name = body.name.removeprefix(prefix)
-    for el in [*body.joints, *body.geoms, *body.sites]:
-        el.name = el.name.removeprefix(prefix)
-    for el in [m for m in [*spec.materials, *spec.textures] if m.name.startswith(prefix)]:
-        spec.delete(el)
+    servo = _servo_spec(machine, drive)
+    body = _attach(spec, servo, "servo/", "")
     nut = spec.geom("nut_block")
     nut_half_x, nut_half_z = float(nut.size[0]), float(nut.size[2])
     collar = spec.geom("drive_collar")
@@ -143,6 +135,48 @@ def add_drive(spec: Any, machine: Machine, drive: Drive, ghost_prefix: str) -> N
     rail = spec.geom("base_rail_front")
     rail.rgba = [*spec.material(rail.material).rgba[:3], FRONT_RAIL_ALPHA]
     rail.material = ""
-    ghost_rail = spec.geom(ghost_prefix + "base_rail_front")
-    if ghost_rail is not None:  # it would tint the view through the rail
-        spec.delete(ghost_rail)
+    if ghost is not None:
+        _ghost_drive(spec, _servo_spec(machine, drive), *ghost)
+
+
+def _attach(spec: Any, servo: Any, prefix: str, name_prefix: str) -> Any:
+    """Attach the servo spec's body ``drive`` to ``spec``, its elements named ``name_prefix``
+    + their names. Attaching copies every asset and custom number of the servo spec under
+    ``prefix``: those copies are dropped."""
+    body = spec.worldbody.add_frame().attach_body(servo.body("drive"), prefix, "")
+    for el in [body, *body.joints, *body.geoms, *body.sites]:
+        el.name = name_prefix + el.name.removeprefix(prefix)
+    copies = [*spec.materials, *spec.textures, *spec.numerics]
+    for el in [m for m in copies if m.name.startswith(prefix)]:
+        spec.delete(el)
+    return body
+
+
+def _servo_spec(machine: Machine, drive: Drive) -> Any:
+    """models/servo.xml with the machine's and the drive's numbers, without what acts."""
+    from feeddrive_mj.engines.mujoco import model as fd_model
+    from feeddrive_mj.engines.mujoco.servo_model import apply_drive
+
+    servo = fd_model.load_spec(servo=True)
+    fd_model.apply_machine(servo, machine)
+    apply_drive(servo, machine, drive)
+    for el in [*servo.actuators, *servo.keys, *servo.sensors]:
+        servo.delete(el)
+    return servo
+
+
+def _ghost_drive(spec: Any, servo: Any, prefix: str, rgba: list[float], shrink: float) -> None:
+    """The ghost's drive: a copy of the drive body with only its collar, translucent and
+    smaller; the ghost's front rail is removed (it would tint the view through the rail)."""
+    body = _attach(spec, servo, "servo-ghost/", prefix)
+    solid = spec.geom("drive_collar")
+    collar = spec.geom(prefix + "drive_collar")
+    collar.material = ""
+    collar.rgba = rgba
+    collar.size = [solid.size[0] * (1 - shrink), solid.size[1] * (1 - shrink), 0.0]
+    collar.pos = solid.pos
+    for el in body.sites:
+        spec.delete(el)
+    rail = spec.geom(prefix + "base_rail_front")
+    if rail is not None:
+        spec.delete(rail)

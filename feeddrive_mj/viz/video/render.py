@@ -159,6 +159,12 @@ class VideoRenderer:
         self.ghost_q = (
             joint_values(reference, self.times, self.magnify) if reference is not None else None
         )
+        if self.servo and self.ghost_q is not None:  # a reference without u: the solid's
+            self.ghost_q[DRIVE_JOINT] = (
+                drive_pose(reference, self.times, self.ghost_q, self.magnify, sc.machine)
+                if reference.servo
+                else self.solid_q[DRIVE_JOINT]
+            )
         s_range = (self.solid_q["s"].min(), self.solid_q["s"].max())
         self.views, self._follow_offset = layout_views(
             m, self.data, (w, self.view_height), camera, sc.machine, s_range, self.rm.solid["s"]

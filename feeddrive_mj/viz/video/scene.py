@@ -289,7 +289,7 @@ def build_render_model(
     """Compile models/scene.xml for rendering: the machine, its ghost copy and the video cameras.
 
     Render-only changes to the spec copy: the ghost (:func:`_make_ghost`; the base and the
-    table), a servo drive's body (:func:`~.drive.add_drive`), two orthographic
+    table), a servo drive's body and its ghost (:func:`~.drive.add_drive`), two orthographic
     cameras (:data:`VIEW_CAMERAS`, placed by :mod:`.layout`), an offscreen buffer of at
     least ``size``, and a 1024 px shadow map (the scene's default 4096 px map triples the
     software renderer's frame time; at these sizes the shadows look the same).
@@ -311,7 +311,8 @@ def build_render_model(
     if ghost:
         _make_ghost(spec)
     if drive is not None:
-        add_drive(spec, machine, drive, GHOST_PREFIX)
+        ghost_style = (GHOST_PREFIX, [*GHOST_RGB, GHOST_ALPHA], GHOST_SHRINK) if ghost else None
+        add_drive(spec, machine, drive, ghost_style)
     _studio(spec, machine)
     for name in VIEW_CAMERAS:
         spec.worldbody.add_camera(
@@ -331,8 +332,10 @@ def build_render_model(
             out[name] = int(model.jnt_qposadr[jid])
         return out
 
-    solid = addresses("", (DRIVE_JOINT,) if drive is not None else ())
-    return RenderModel(model, solid, addresses(GHOST_PREFIX) if ghost else None)
+    extra = (DRIVE_JOINT,) if drive is not None else ()
+    return RenderModel(
+        model, addresses("", extra), addresses(GHOST_PREFIX, extra) if ghost else None
+    )
 
 
 def joint_values(response: Response, times: np.ndarray, magnify: float) -> dict[str, np.ndarray]:
