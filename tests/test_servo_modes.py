@@ -279,3 +279,17 @@ def test_servo_map_files_carry_the_poles_and_the_horizontal_receptance(
     (g0,) = result.static_compliance(True)["mujoco"][:1]
     assert doc["frf"]["x"]["static_compliance"]["mujoco"][0] == g0 * 1e6
     assert "closed loop" in (out / "report.html").read_text()
+
+
+def test_a_servo_modes_video_is_refused_in_one_line(tmp_path) -> None:
+    """`video --mode` animates a held table's mode: on a servo scenario one line, exit 2."""
+    out = tmp_path / "mode.mp4"
+    done = feeddrive(
+        "video", "--preset", "servo-v0.01", "--mode", "2", "--at", "0.4", "--out", str(out)
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "feeddrive: error: drive: a mode's video does not model a servo drive yet (it describes "
+        "the ideal drive); remove [drive] to use it on the ideal drive (docs/drive.md, Not yet)"
+    ]
+    assert not out.exists()
