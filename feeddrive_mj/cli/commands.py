@@ -102,7 +102,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_video(args: argparse.Namespace) -> int:
     """``feeddrive video``; returns the exit status."""
-    from feeddrive_mj.inputs.drive import refuse_servo
     from feeddrive_mj.runs.output import check_writable_parent
     from feeddrive_mj.runs.runner import run
     from feeddrive_mj.viz.video.options import VideoOptions, check_options
@@ -129,7 +128,6 @@ def cmd_video(args: argparse.Namespace) -> int:
     check_writable_parent(args.out)
     if args.mode is not None or args.at is not None:
         return _mode_video(args, scenario, options)
-    refuse_servo(scenario, "feeddrive video")  # before the run
     result = run(scenario, engines=args.engines, budget=args.budget, progress=True)
     facts = render_video(result, args.out, options)
     print(
@@ -171,6 +169,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     check_target(args.out, args.replace, MODES_FILES)  # an unusable --out fails before the map
     engines = engine_registry.select(args.engines)
+    engine_registry.refuse_servo(engines, scenario)  # an engine without the servo drive
     cost = check_map_cost(args.positions, args.at, engines, args.budget)  # before any position
     positions = map_positions(scenario, at=args.at, count=args.positions)
     print(
@@ -269,16 +268,17 @@ def cmd_design(args: argparse.Namespace) -> int:
     from feeddrive_mj.checks import ScenarioError
     from feeddrive_mj.design.report import design, summary_lines
     from feeddrive_mj.design.settings import Settings
-    from feeddrive_mj.inputs.drive import refuse_servo
 
     if args.optimize_band is not None and not args.optimize:
         raise ScenarioError("--optimize-band: only with --optimize (it sets the optimizer's band)")
     confirm = {} if args.confirm is None else {"confirm": args.confirm}
     settings = Settings(
-        optimize_band=args.optimize_band or 0.0, robustness=not args.no_robustness, **confirm
+        optimize_band=args.optimize_band or 0.0,
+        robustness=not args.no_robustness,
+        settle_tolerance=args.settle_tolerance,
+        **confirm,
     )
     scenario = _scenario(args)
-    refuse_servo(scenario, "feeddrive design")  # before any run
     written = design(
         scenario,
         args.out,
