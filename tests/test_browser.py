@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.slow
+#: The reproduce page is the session's reproduce job's (tests/conftest.py), shared with
+#: tests/test_reproduce.py.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("reproduce-job")]
 
 CHROMIUM = Path("/usr/bin/chromium")
 #: Chromium's switches: headless, no sandbox (root in a container), software rendering (no
@@ -258,13 +260,11 @@ def test_design_page(browser, tmp_path):
     page.close()
 
 
-def test_reproduce_page(browser, tmp_path):
-    from feeddrive_mj.paper.reproduce import reproduce
-
-    reproduce(tmp_path, sensitivity=False)
-    page = _check_page(browser, tmp_path / "report.html", min_figures=10, min_tables=1)
+def test_reproduce_page(browser, reproduce_job):
+    out, _, _ = reproduce_job
+    page = _check_page(browser, out / "report.html", min_figures=10, min_tables=1)
     page.close()
-    _check_page(browser, tmp_path / "runs" / "cycloidal-v0.04" / "report.html", 6).close()
+    _check_page(browser, out / "runs" / "cycloidal-v0.04" / "report.html", 6).close()
 
 
 # ------------------------------------------------------------------------------ feeddrive view

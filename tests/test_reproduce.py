@@ -1,15 +1,15 @@
 """`feeddrive reproduce`: report numbers, claim verdicts, figures, README block.
 
-The job runs once per test session (real engines, ``sensitivity=False``; it never writes
-into the source tree); every other check reads its outputs, or the runs read back
-from its CSV files (:func:`runs`), and recomputes what the report or a figure should hold.
+The job runs once per test session (tests/conftest.py, ``reproduce_job``: real engines,
+``sensitivity=False``; it never writes into the source tree); every other check reads its
+outputs, or the runs read back from its CSV files (:func:`runs`), and recomputes what the
+report or a figure should hold.
 """
 
 from __future__ import annotations
 
 import copy
 import importlib.util
-import json
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -57,14 +57,14 @@ MIN_PIXEL_STD = 0.02
 MIN_NON_WHITE = 0.01
 
 
-@pytest.fixture(scope="module")
-def job(tmp_path_factory):
-    from feeddrive_mj.paper.reproduce import reproduce
+#: The session's reproduce job (tests/conftest.py) is shared with tests/test_browser.py.
+pytestmark = pytest.mark.xdist_group("reproduce-job")
 
-    out = tmp_path_factory.mktemp("reproduce")
-    md = reproduce(out, sensitivity=False)
-    report = json.loads((out / "report.json").read_text())
-    return out, md, report
+
+@pytest.fixture(scope="module")
+def job(reproduce_job):
+    """The session's reproduce job: its folder, report.md and report.json."""
+    return reproduce_job
 
 
 @pytest.fixture(scope="module")
