@@ -278,13 +278,53 @@ def test_a_servo_and_an_ideal_run_of_one_machine_compare(result, tmp_path):
 
 
 # ------------------------------------------------------------------------------ command line
-def test_a_mode_video_of_a_servo_scenario_is_one_line(tmp_path):
+def test_a_real_pole_of_the_closed_loop_is_refused_as_a_mode_video(tmp_path):
     proc = feeddrive(
-        "video", "--preset", "servo-v0.01", "--mode", "1", "--at", "0.4",
+        "video", "--preset", "servo-v0.01", "--mode", "7", "--at", "0.4",
         "--out", str(tmp_path / "m.mp4"),
     )  # fmt: skip
-    assert_one_line_error(proc, "drive:", "does not model a servo drive")
+    assert_one_line_error(proc, "mode: 7 at s = 0.4 is a real pole (integral)", "1..6")
     assert not list(tmp_path.iterdir())
+
+
+@pytest.fixture(scope="module")
+def closed_loop_modes():
+    from feeddrive_mj.runs.modes import modes_at
+
+    return modes_at(preset("servo-v0.01"), 0.4)
+
+
+@pytest.mark.usefixtures("backend")
+def test_the_drive_axial_mode_moves_the_collar_against_the_nut(closed_loop_modes):
+    """Mode 6 of servo-v0.01 at 0.4 (the drive's axial mode, w dominant): the drawn collar's
+    offset from the drawn nut is X (u - xi) of the mode's motion, by MuJoCo's kinematics of the
+    drawn pose, and the collar's pixel edge moves with it."""
+    from feeddrive_mj.viz.video.mode import AMPLITUDE, ModeVideoRenderer, mode_response
+
+    sc = preset("servo-v0.01")
+    with ModeVideoRenderer(sc, 0.4, 6, closed_loop_modes, SIZE, fps=FPS) as vr:
+        assert vr.mode.label == "drive axial" and vr.servo
+        m, d = vr.rm.model, vr.data
+        m.geom_rgba[m.geom("video/guideway_line").id, 3] = 0.0
+        # the mode's motion on the frame times, as the renderer was given it
+        motion = mode_response("mujoco", vr.mode, 0.4, vr.times, AMPLITUDE * sc.machine.L, sc)
+        resp_dev = vr.magnify * drive.screw_nut_deflection(motion.signals, sc.machine)
+        edges, want = [], []
+        view = vr.views[1]
+        x0, y0, w, h = view.rect
+        quarter = max(1, int(round(vr.period / 4 / (vr.speed / vr.fps))))
+        for k in (0, quarter, 2 * quarter, 3 * quarter):
+            img = vr.render_view(k)[y0 : y0 + h, x0 : x0 + w]
+            gap = d.site_xpos[m.site("drive_nut").id, 0] - d.site_xpos[m.site("nut").id, 0]
+            # MuJoCo's drawn sites against the formula: rounding of numbers of size 0.5
+            assert gap == pytest.approx(resp_dev[k], abs=1e-12), k
+            cols = np.nonzero(_purple(img).any(axis=0))[0]
+            assert cols.size, f"frame {k}: no collar"
+            edges.append(cols[-1] + 1.0)
+            face = d.site_xpos[m.site("video/collar_face").id]
+            want.append(vr.world_to_pixel(face[None, :], view=1)[0, 0] - x0)
+    assert np.max(np.abs(np.array(edges) - np.array(want))) <= EDGE_TOL_PX, (edges, want)
+    assert np.ptp(edges) > MIN_DEFLECTION_SPREAD_PX, edges
 
 
 # imageio's legacy ffmpeg reader leaves closing its pipes to the garbage collector.

@@ -147,9 +147,9 @@ def parse_drive(table: Any) -> Drive:
 def refuse_servo(scenario: Any, what: str) -> None:
     """A one-line ScenarioError for a command or engine that describes the ideal drive only.
 
-    ``feeddrive video --mode`` (a mode's video), the Pinocchio engine and the as-printed
-    reference do not model the servo drive's closed loop (docs/drive.md, "Not yet"): a
-    scenario with ``[drive]`` is refused rather than answered for a different machine.
+    The Pinocchio engine and the as-printed reference do not model the servo drive's closed
+    loop (docs/drive.md, "Not yet"): a scenario with ``[drive]`` is refused rather than
+    answered for a different machine.
     """
     if getattr(scenario, "drive", None) is not None:
         raise ScenarioError(

@@ -38,7 +38,6 @@ from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.analysis import servo_modes as asm
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
-from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text, json_ready, provenance
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
@@ -369,17 +368,19 @@ def modes_map(
 def modes_at(
     scenario: Scenario, s: float, engines: str | Sequence[str] | None = None
 ) -> dict[str, list[am.Mode]]:
-    """Each engine's modes with the table held at ``s`` [length] (for the mode video).
+    """Each engine's modes with the table held at ``s`` [length] (for the mode video); with
+    ``[drive]`` the closed loop's at rest on ``s`` (:mod:`feeddrive_mj.analysis.servo_modes`).
 
     Raises
     ------
     ScenarioError
         ``s`` off the allowed range (one line naming ``at``).
     """
-    refuse_servo(scenario, "a mode's video")
+    if scenario.drive is not None:  # before anything runs: every engine models the drive
+        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
     (s,) = map_positions(scenario, at=[s])
     systems, _ = _systems(scenario, engines, [s])
-    return {name: am.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}
+    return {name: asm.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}
 
 
 def summary_lines(result: ModesResult) -> list[str]:

@@ -142,7 +142,7 @@ class VideoRenderer:
         self.view_height = h - self.panel_height
 
         #: A servo run: the drive body drawn at u, e(t) in the panel (docs/video.md).
-        self.servo = sc.drive is not None and mj.servo
+        self.servo = sc.drive is not None and DRIVE_JOINT in mj.signals
         self.rm = build_render_model(
             sc.machine,
             (w, self.view_height),
@@ -151,21 +151,13 @@ class VideoRenderer:
         )
         m = self.rm.model
         self.data = mujoco.MjData(m)
-        self.solid_q = joint_values(mj, self.times, self.magnify)
-        if self.servo:
-            self.solid_q[DRIVE_JOINT] = drive_pose(
-                mj, self.times, self.solid_q, self.magnify, sc.machine
-            )
-        self.ghost_q = (
-            joint_values(reference, self.times, self.magnify) if reference is not None else None
-        )
-        if self.servo and self.ghost_q is not None:  # a reference without u: the solid's
-            self.ghost_q[DRIVE_JOINT] = (
-                drive_pose(reference, self.times, self.ghost_q, self.magnify, sc.machine)
-                if reference.servo
-                else self.solid_q[DRIVE_JOINT]
-            )
-        s_range = (self.solid_q["s"].min(), self.solid_q["s"].max())
+        self.solid_q = self._joint_values(mj)
+        self.ghost_q = self._joint_values(reference) if reference is not None else None
+        if self.servo and self.ghost_q is not None and DRIVE_JOINT not in self.ghost_q:
+            self.ghost_q[DRIVE_JOINT] = self.solid_q[DRIVE_JOINT]  # a reference without u
+        #: The true-scale travel at the frame times, which the close-up follows.
+        self.follow_s = np.interp(self.times, mj.time, mj.signals["s"])
+        s_range = (self.follow_s.min(), self.follow_s.max())
         self.views, self._follow_offset = layout_views(
             m, self.data, (w, self.view_height), camera, sc.machine, s_range, self.rm.solid["s"]
         )
@@ -178,6 +170,14 @@ class VideoRenderer:
         # to an edge-on view: off, for the 60 s budget of benchmarks/bench_video.py.
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self.backend = self.renderer.backend
+
+    def _joint_values(self, resp: Response) -> dict[str, np.ndarray]:
+        """One engine's render pose at the frame times (:func:`~.scene.joint_values`, and a
+        servo run's drive, :func:`~.drive.drive_pose`); a subclass may draw its own."""
+        q = joint_values(resp, self.times, self.magnify)
+        if self.servo and DRIVE_JOINT in resp.signals:
+            q[DRIVE_JOINT] = drive_pose(resp, self.times, q, self.magnify, self.scenario.machine)
+        return q
 
     def _build_panel(self, mj: Response, reference: Response | None) -> Panel:
         """The information panel (a subclass may draw its own)."""
@@ -197,7 +197,7 @@ class VideoRenderer:
         m = self.rm.model
         for v in self.views:
             if v.follow:
-                m.cam_pos[v.cam_id, 0] = self.solid_q["s"][k] + self._follow_offset
+                m.cam_pos[v.cam_id, 0] = self.follow_s[k] + self._follow_offset
         mujoco.mj_kinematics(m, self.data)
         mujoco.mj_camlight(m, self.data)
         if m.ntendon:
@@ -301,10 +301,12 @@ def _make_panel(vr: VideoRenderer, mj: Response, reference: Response | None) -> 
         legend.append((f"{ghost} (ghost)", GHOST_RGB, GHOST_ALPHA))
     legend.append(("undeformed guideway", GUIDEWAY_LINE_RGB, 1.0))
     second = None
-    if vr.servo:  # the following error beside h1, of each engine that has one
+    if vr.servo and "e" in mj.signals:  # the following error beside h1, of each engine
         legend.append(("drive at u", DRIVE_RGB, 1.0))
         drawn = [mj] + ([reference] if reference is not None else [])
-        errors = [_error_curve(c, r) for c, r in zip(curves, drawn, strict=True) if r.servo]
+        errors = [
+            _error_curve(c, r) for c, r in zip(curves, drawn, strict=True) if "e" in r.signals
+        ]
         second = (errors, axis_label(mj, "e"))
     lines = [
         sc.name,

@@ -79,7 +79,7 @@ def deflections(response: Response, machine: Machine) -> dict[str, np.ndarray]:
         "h3 + L theta_B": sig["h3"] + machine.L * sig["theta_B"],
         "h5": sig["h5"],
     }
-    if response.servo:
+    if DRIVE_JOINT in sig:
         out["u - xi"] = screw_nut_deflection(sig, machine)
     return out
 
