@@ -281,15 +281,15 @@ def test_servo_map_files_carry_the_poles_and_the_horizontal_receptance(
     assert "closed loop" in (out / "report.html").read_text()
 
 
-def test_a_servo_modes_video_is_refused_in_one_line(tmp_path) -> None:
-    """`video --mode` animates a held table's mode: on a servo scenario one line, exit 2."""
-    out = tmp_path / "mode.mp4"
+@pytest.mark.slow
+def test_a_servo_modes_video_animates_a_closed_loop_pole(tmp_path) -> None:
+    """`video --mode` on a servo scenario animates the closed loop's oscillatory pole
+    (tests/test_servo_video.py checks the frames and the refusal of a real pole)."""
+    out = tmp_path / "mode.gif"
     done = feeddrive(
-        "video", "--preset", "servo-v0.01", "--mode", "2", "--at", "0.4", "--out", str(out)
-    )
-    assert done.returncode == 2
-    assert done.stderr.strip().splitlines() == [
-        "feeddrive: error: drive: a mode's video does not model a servo drive yet (it describes "
-        "the ideal drive); remove [drive] to use it on the ideal drive (docs/drive.md, Not yet)"
-    ]
-    assert not out.exists()
+        "video", "--preset", "servo-v0.01", "--mode", "2", "--at", "0.4", "--out", str(out),
+        "--size", "160x90", "--fps", "5",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "mode 2: base rotation" in done.stdout
+    assert out.stat().st_size > 0

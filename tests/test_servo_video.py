@@ -256,6 +256,7 @@ def test_after_stop_takes_the_screw_nut_deflection_from_its_rest(result):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("backend")
 def test_a_servo_and_an_ideal_run_of_one_machine_compare(result, tmp_path):
     """--compare of a servo run beside the ideal drive's: each half drawn from its own scenario
