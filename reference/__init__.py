@@ -240,9 +240,9 @@ def simulate(
         rtol = DEFAULT_RTOL if scenario.simulation.rtol is None else scenario.simulation.rtol
     if not RTOL_RANGE[0] <= rtol:  # SciPy would silently use 100 eps instead
         raise ValueError(f"rtol: must be at least {RTOL_RANGE[0]:.6g} (100 eps), got {rtol!r}")
-    if getattr(scenario, "drive", None) is not None:  # docs/drive.md
-        return _simulate_servo(scenario, variant, fixes, rtol, compiled)
     integrator = integrator or scenario.simulation.reference_integrator
+    if getattr(scenario, "drive", None) is not None:  # docs/drive.md
+        return _simulate_servo(scenario, variant, fixes, rtol, compiled, integrator)
     model = ReferenceModel(scenario, variant, fixes, compiled=compiled, integrator=integrator)
     prog = model.program
     y0 = model.static_state(prog.s_start)
@@ -281,13 +281,14 @@ def _simulate_servo(
     fixes: Iterable[str] | None,
     rtol: float,
     compiled: bool | None,
+    integrator: str | None = None,
 ) -> EngineOutput:
     """A servo drive's run: the corrected equations only."""
     if variant != "corrected" or fixes:
         raise ValueError(
             f"drive: a servo drive runs on the corrected equations only, not {variant!r}"
         )
-    return simulate_servo(scenario, rtol, compiled=compiled)
+    return simulate_servo(scenario, rtol, compiled=compiled, integrator=integrator)
 
 
 def _signals(model: ReferenceModel, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:

@@ -291,21 +291,47 @@ def build_callback(
 piece_at = Piece.at  # compiled by the registration of the views' ``at`` methods (above)
 
 
+@register_jitable
+def servo_rates(data, t, y):
+    """``dy/dt`` of the 16 servo states, as :meth:`feeddrive_reference.servo.ServoModel.rhs`
+    builds it; ``data`` a record of :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,)."""
+    d = data[0]
+    r, rd, rdd = piece_at(d, t)
+    o = servo(d, d, y, r, rd, rdd, math)
+    out = np.empty(N_SERVO)
+    out[:7] = y[7:14]
+    out[7], out[8], out[9], out[10], out[11] = o[0], o[1], o[2], o[3], o[4]
+    out[12], out[13], out[14], out[15] = o[5], o[6], o[7], o[8]
+    return out
+
+
 def build_servo(source_key: str) -> Callable[..., np.ndarray]:
     """The cached servo kernel ``servo(data, t, y)``: ``data`` a record of
-    :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,); returns ``dy/dt``, (16,),
-    as :meth:`feeddrive_reference.servo.ServoModel.rhs` builds it."""
+    :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,); returns ``dy/dt``, (16,)
+    (:func:`servo_rates`)."""
 
     @njit(cache=True)
     def rhs_servo(data, t, y):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
-        d = data[0]
-        r, rd, rdd = piece_at(d, t)
-        o = servo(d, d, y, r, rd, rdd, math)
-        out = np.empty(N_SERVO)
-        out[:7] = y[7:14]
-        out[7], out[8], out[9], out[10], out[11] = o[0], o[1], o[2], o[3], o[4]
-        out[12], out[13], out[14], out[15] = o[5], o[6], o[7], o[8]
-        return out
+        return servo_rates(data, t, y)
 
     return rhs_servo
+
+
+def build_servo_callback(source_key: str, servo_dtype: np.dtype, count_at: int) -> Any:
+    """The servo kernel as a C callback of :data:`CFUNC_SIGNATURE` for CyRK (compiled, or
+    loaded from numba's cache, now): ``args`` points at one record of ``servo_dtype``, whose
+    float64 field ``count_at`` counts the calls (as :func:`build_callback`'s buffer does)."""
+    n_fields = len(servo_dtype.names)
+
+    @cfunc(CFUNC_SIGNATURE, cache=True)
+    def c_servo(dy, t, y, args):
+        key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
+        out = servo_rates(carray(args, 1, dtype=servo_dtype), t, carray(y, N_SERVO))
+        dyv = carray(dy, N_SERVO)
+        for k in range(N_SERVO):
+            dyv[k] = out[k]
+        flat = carray(args, n_fields, dtype=np.float64)
+        flat[count_at] += 1.0
+
+    return c_servo

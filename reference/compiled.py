@@ -88,17 +88,21 @@ RECORD_DTYPE = np.dtype([(name, np.float64) for name in RECORD_FIELDS])
 PIECE_AT = len(RECORD_FIELDS)
 NFEV_AT = RECORD_FIELDS.index("nfev")
 
-#: The fields of the servo kernel's record: the machine, the piece, the drive and its loops.
+#: The fields of the servo kernel's record: the machine, the piece, the drive and its loops,
+#: and an evaluation counter.
 SERVO_FIELDS = (
     *(f.name for f in fields(Parameters)),
     *PIECE_FIELDS,
     *(f.name for f in fields(DriveParameters)),
+    "nfev",
 )
 if len(set(SERVO_FIELDS)) != len(SERVO_FIELDS):  # pragma: no cover - a programming error
     raise RuntimeError("feeddrive_reference.compiled: machine, piece and drive fields collide")
 
 #: The servo record dtype: one float64 field per name of :data:`SERVO_FIELDS`.
 SERVO_DTYPE = np.dtype([(name, np.float64) for name in SERVO_FIELDS])
+#: Index of the servo record's evaluation counter (its C callback adds one per call).
+SERVO_NFEV_AT = SERVO_FIELDS.index("nfev")
 
 #: Hash of the other sources compiled into the kernels (module docstring, "Cache"): the
 #: equations, the motion pieces and the errata (the fix ids' order is compiled in).
@@ -199,6 +203,20 @@ def servo_kernel() -> Callable[..., np.ndarray] | None:
     return _STATE["servo"]
 
 
+def servo_callback() -> Any:
+    """The servo kernel as CyRK's C callback (numba's ``CFunc``: ``.address``; ``args`` = the
+    record of :func:`servo_data` as float64), or ``None`` without numba."""
+    if kernels() is None:
+        return None
+    if "servo_callback" not in _STATE:
+        from feeddrive_reference import _kernels
+
+        _STATE["servo_callback"] = _kernels.build_servo_callback(
+            SOURCE_KEY, SERVO_DTYPE, SERVO_NFEV_AT
+        )
+    return _STATE["servo_callback"]
+
+
 def fix_flags(fixes: Iterable[str]) -> np.ndarray:
     """One bool per id of :data:`~feeddrive_reference.errata.FIX_IDS`, True where given."""
     given = frozenset(fixes)
@@ -252,13 +270,14 @@ class Kernels:
 class CallbackRHS:
     """A C callback with its buffer bound, callable from Python as ``fun(t, y) -> dy/dt``."""
 
-    def __init__(self, callback: Any, buf: np.ndarray) -> None:
+    def __init__(self, callback: Any, buf: np.ndarray, n_states: int | None = None) -> None:
         self.address = int(callback.address)
         self.buf = buf
+        self.n_states = N_STATES if n_states is None else n_states
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         y = np.ascontiguousarray(y, dtype=np.float64)
-        dy = np.empty(N_STATES)
+        dy = np.empty(self.n_states)
         _c_function(self.address)(dy.ctypes.data, float(t), y.ctypes.data, self.buf.ctypes.data)
         return dy
 

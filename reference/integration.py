@@ -138,8 +138,6 @@ class ReferenceModel:
         if compiled is False and integrator == "cyrk":
             raise ValueError("integrator: cyrk calls the compiled right-hand side (compiled=False)")
         self.integrator = check_integrator("scipy" if compiled is False else integrator)
-        if type(self).segment_rhs is not ReferenceModel.segment_rhs:  # e.g. the servo model:
-            self.integrator = "scipy"  # its own right-hand side has no C callback for CyRK
 
     @staticmethod
     def preload(variant: str, integrator: str | None = None) -> None:
@@ -245,6 +243,16 @@ class ReferenceModel:
             return self.rhs, (segment,)
         buf = self.segment_buffer(segment)
         return kern.rhs(self.variant, buf, callback=self.integrator == "cyrk"), ()
+
+    def segment_callback(self, segment: Segment) -> tuple[int, np.ndarray, int] | None:
+        """What CyRK calls on ``segment``: the C callback's address, its ``args`` (float64) and
+        the index of their evaluation counter; ``None`` where the kernels do not evaluate the
+        piece (that segment runs on SciPy's path)."""
+        if not compiled_rhs.supports(segment.piece):
+            return None
+        buf = self.segment_buffer(segment)
+        callback = compiled_rhs.kernels().callback(self.variant, float(buf[compiled_rhs.PIECE_AT]))
+        return int(callback.address), buf, compiled_rhs.NFEV_AT
 
     def segment_buffer(self, segment: Segment) -> np.ndarray:
         """The compiled kernels' buffer for ``segment`` (:func:`compiled.segment_data`)."""

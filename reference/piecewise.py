@@ -86,8 +86,9 @@ def segment(
     the integrator (``cyrk``, ``scipy``).
     """
     grid = te if te.size and te[-1] == t_stop else np.append(te, t_stop)
-    if model.integrator == "cyrk" and compiled_rhs.supports(seg.piece):
-        return _cyrk(model, seg, t, t_stop, y, grid, rtol, atol)
+    callback = model.segment_callback(seg) if model.integrator == "cyrk" else None
+    if callback is not None:
+        return _cyrk(model, callback, t, t_stop, y, grid, rtol, atol)
     from scipy.integrate import solve_ivp  # the SciPy path only: its import costs a second
 
     fun, args = model.segment_rhs(seg)
@@ -103,7 +104,7 @@ def segment(
 
 def _cyrk(
     model: Any,
-    seg: Segment,
+    callback: tuple[int, np.ndarray, int],
     t: float,
     t_stop: float,
     y: np.ndarray,
@@ -111,17 +112,17 @@ def _cyrk(
     rtol: float,
     atol: Any,
 ) -> tuple[np.ndarray, int, str, str]:
-    """:meth:`_integrate_segment` with CyRK's DOP853 and the kernel's C callback."""
-    buf = model.segment_buffer(seg)
-    callback = compiled_rhs.kernels().callback(model.variant, float(buf[compiled_rhs.PIECE_AT]))
+    """:func:`segment` with CyRK's DOP853 and the model's C callback ``(address, args, nfev_at)``
+    (:meth:`~feeddrive_reference.integration.ReferenceModel.segment_callback`)."""
+    address, buf, nfev_at = callback
     atol_arr = np.broadcast_to(np.asarray(atol, dtype=float), y.shape)
     try:
-        Y, _, after = cyrk.solve(callback.address, t, t_stop, y, grid, rtol, atol_arr, buf)
+        Y, _, after = cyrk.solve(address, t, t_stop, y, grid, rtol, atol_arr, buf)
     except cyrk.CyrkError as exc:
         _diverged(model, t, t, t_stop, str(exc))
     if not np.isfinite(Y).all():
         _diverged(model, t, t, t_stop, "non-finite state")
-    return Y, int(after[compiled_rhs.NFEV_AT]), "numba", "cyrk"
+    return Y, int(after[nfev_at]), "numba", "cyrk"
 
 
 def _diverged(model: Any, t_fail: float, t: float, t_stop: float, message: str) -> NoReturn:

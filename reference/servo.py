@@ -53,14 +53,19 @@ class ServoModel(ReferenceModel):
     compiled : bool, optional
         The numba-compiled right-hand side (bit-identical) or, ``False``, the Python one;
         default compiled when numba is installed.
+    integrator : str, optional
+        ``"cyrk"`` (CyRK's DOP853 calling the servo kernel's C callback, the default where
+        CyRK and numba import) or ``"scipy"``, as for :class:`ReferenceModel`.
     """
 
     n_states = N_SERVO
 
-    def __init__(self, scenario: Any, compiled: bool | None = None) -> None:
+    def __init__(
+        self, scenario: Any, compiled: bool | None = None, integrator: str | None = None
+    ) -> None:
         if scenario.drive is None:
             raise ValueError("drive: the servo model needs a scenario with [drive]")
-        super().__init__(scenario, "corrected", None, compiled=compiled)
+        super().__init__(scenario, "corrected", None, compiled=compiled, integrator=integrator)
         self.drive = scenario.drive
         self.dparams = DriveParameters.from_drive(scenario.drive, scenario.machine.M)
 
@@ -78,13 +83,26 @@ class ServoModel(ReferenceModel):
 
     def segment_rhs(self, segment: Segment) -> tuple[Any, tuple]:
         """``(fun, args)`` for the integrator: the compiled servo kernel with the segment's
-        data bound when this model is compiled and the piece is one the kernels evaluate, else
+        data bound when this model is compiled and the piece is one the kernels evaluate (on
+        the CyRK path its C callback, so that a process compiles one servo kernel), else
         :meth:`rhs` (bit for bit the same)."""
-        kern = compiled_rhs.servo_kernel() if self.compiled else None
-        if kern is None or not compiled_rhs.servo_supports(segment.piece):
+        if not self.compiled or not compiled_rhs.servo_supports(segment.piece):
             return self.rhs, (segment,)
         data = compiled_rhs.servo_data(self.params, self.dparams, segment.piece)
-        return _bind(kern, data), ()
+        if self.integrator == "cyrk":
+            flat = data.view(np.float64)
+            return compiled_rhs.CallbackRHS(compiled_rhs.servo_callback(), flat, N_SERVO), ()
+        return _bind(compiled_rhs.servo_kernel(), data), ()
+
+    def segment_callback(self, segment: Segment) -> tuple[int, np.ndarray, int] | None:
+        """CyRK's C callback of the servo kernel, the segment's record as its float64 ``args``
+        and the record's evaluation counter; ``None`` for a piece the kernel does not
+        evaluate."""
+        if not compiled_rhs.servo_supports(segment.piece):
+            return None
+        data = compiled_rhs.servo_data(self.params, self.dparams, segment.piece)
+        address = int(compiled_rhs.servo_callback().address)
+        return address, data.view(np.float64), compiled_rhs.SERVO_NFEV_AT
 
     def scales(self) -> np.ndarray:
         """Magnitudes of the 16 states for ``atol`` and difference steps.
@@ -221,13 +239,16 @@ def rest_values(model: ServoModel, r: float) -> dict[str, float]:
     return out
 
 
-def simulate_servo(scenario: Any, rtol: float, compiled: bool | None = None) -> EngineOutput:
+def simulate_servo(
+    scenario: Any, rtol: float, compiled: bool | None = None, integrator: str | None = None
+) -> EngineOutput:
     """Run a scenario with ``[drive]`` (the engine contract; docs/drive.md).
 
     Starts at the closed loop's rest on ``r = s_start`` and integrates piecewise between the
-    program's breakpoints with DOP853, ``atol = rtol * ServoModel.scales()``.
+    program's breakpoints with DOP853 (``integrator``: CyRK's or SciPy's, as
+    :func:`feeddrive_reference.simulate`), ``atol = rtol * ServoModel.scales()``.
     """
-    model = ServoModel(scenario, compiled=compiled)
+    model = ServoModel(scenario, compiled=compiled, integrator=integrator)
     prog = scenario.program()
     y0 = model.rest_state(prog.s_start)
     t = scenario.times()

@@ -22,8 +22,9 @@ from feeddrive_reference.integration import ReferenceModel, program_segments
 from feeddrive_mj import engines
 from feeddrive_mj.analysis.metrics import nrmse
 from feeddrive_mj.checks import ScenarioError
-from feeddrive_mj.contract import SIGNALS
-from feeddrive_mj.inputs.presets import PAPER_PRESETS
+from feeddrive_mj.contract import SERVO_SIGNALS, SIGNALS
+from feeddrive_mj.inputs.presets import PAPER_PRESETS, SERVO_PRESETS
+from feeddrive_mj.inputs.scenario import scenario_from_dict
 from feeddrive_mj.inputs.sections import REFERENCE_INTEGRATOR_ENV
 from feeddrive_mj.runs.executor import map_ordered
 from feeddrive_mj.runs.scenarios import preset
@@ -39,10 +40,18 @@ PATHS_NRMSE = 1e-10
 #: cycloid), 1.1e-10 on N of the polynomial-7.
 PROGRAMS_NRMSE = 1e-8
 
+#: Threshold between the two integrators on the servo presets' full runs. Their step sequences
+#: part (servo-v0.01: 821 827 and 821 371 calls; si-servo-axis: 249 982 and 249 988), so the
+#: paths differ by the difference of two runs' truncation errors, not by rounding: against a
+#: run at rtol 3e-14, each path is within 2.1e-8 (servo-v0.01, h1_dot) and 1.2e-7
+#: (si-servo-axis, N), and between them 2.7e-8 and 1.2e-7 were measured. 3e-7 bounds the sum
+#: of the two paths' own errors (2.4e-7) and stays below the MuJoCo threshold of 1e-6.
+SERVO_NRMSE = 3e-7
 
-def worst(a: dict, b: dict) -> tuple[float, str]:
+
+def worst(a: dict, b: dict, names: tuple[str, ...] = tuple(SIGNALS)) -> tuple[float, str]:
     """The largest NRMSE of ``a`` against ``b`` over the signals that move, and its signal."""
-    out = [(nrmse(a["signals"][k], b["signals"][k]), k) for k in SIGNALS]
+    out = [(nrmse(a["signals"][k], b["signals"][k]), k) for k in names]
     return max((e, k) for e, k in out if e is not None)
 
 
@@ -143,6 +152,45 @@ def test_polynomial_and_shaped_pieces_run_compiled_on_cyrk(name: str) -> None:
     )
     err, key = worst(a, b)
     assert err <= PROGRAMS_NRMSE, f"{name}: {key} NRMSE {err:.3g}"
+
+
+def _servo_short_move():
+    """servo-v0.01 on a short move (0.4 -> 0.45 in 2 time units, run to 4)."""
+    d = preset("servo-v0.01").to_dict()
+    d["motion"].update({"s_end": 0.45, "duration": 2.0})
+    d["simulation"]["t_end"] = 4.0
+    return scenario_from_dict(d)
+
+
+def test_a_servo_drive_runs_compiled_on_cyrk() -> None:
+    """The servo drive's 16 states on CyRK with the servo kernel's C callback (the default),
+    against SciPy's path with the same kernel, every contract and servo signal; on this short
+    move the paths part on one step (6100 and 6103 calls), measured NRMSE 2.5e-11."""
+    sc = _servo_short_move()
+    a = reference.simulate(sc)
+    b = reference.simulate(sc, integrator="scipy")
+    assert (a["info"]["integrator"], a["info"]["rhs"]) == ("cyrk", "numba")
+    assert (b["info"]["integrator"], b["info"]["rhs"]) == ("scipy", "numba")
+    assert a["info"]["nfev"] > 1000  # the C callback counts its calls in the record
+    assert abs(a["info"]["nfev"] - b["info"]["nfev"]) <= 0.01 * b["info"]["nfev"]
+    err, key = worst(a, b, (*SIGNALS, *SERVO_SIGNALS))
+    assert err <= PROGRAMS_NRMSE, f"servo: {key} NRMSE {err:.3g}"
+    assert a["equilibrium_start"] == b["equilibrium_start"]  # the same kernel, bit for bit
+
+
+def _servo_both(name: str) -> tuple[str, float, str]:
+    sc = preset(name)
+    a = reference.simulate(sc)
+    b = reference.simulate(sc, integrator="scipy")
+    assert a["info"]["integrator"] == "cyrk" and b["info"]["integrator"] == "scipy"
+    return (name, *worst(a, b, (*SIGNALS, *SERVO_SIGNALS)))
+
+
+@pytest.mark.slow
+def test_the_servo_presets_agree_between_the_integrators() -> None:
+    """Every servo preset, whole length, every signal: NRMSE <= :data:`SERVO_NRMSE`."""
+    for name, err, key in map_ordered(_servo_both, list(SERVO_PRESETS), 2):
+        assert err <= SERVO_NRMSE, f"{name}: {key} NRMSE {err:.3g}"
 
 
 def test_errata_fixes_on_cyrk() -> None:

@@ -56,6 +56,9 @@ _MODE_KEYS["sample"] = frozenset({"mode", "n", "seed"})
 #: Keys of which a scenario takes exactly one: a value given for one (an axis or an override)
 #: replaces the other key of the base.
 EXCLUSIVE = (("motion.duration", "motion.v_max"),)
+#: Points a sweep keeps once made (a few kB each: a longer sweep makes the rest again when
+#: asked; the same scenario either way).
+KEPT_POINTS = 20_000
 
 
 @dataclass(frozen=True)
@@ -117,7 +120,9 @@ class Sweep:
 
 
 class SweepPoints(Sequence[SweepPoint]):
-    """The points of a sweep, each made (and validated) when asked for.
+    """The points of a sweep, each made (and validated) when asked for, the first
+    :data:`KEPT_POINTS` of them kept once made (a sweep asks for each point to validate it,
+    to estimate its cost and to run it).
 
     ``values(i)`` gives a point's swept values without building its scenario; ``run_ids()``
     the run ids of every point (computed once, when the file is read).
@@ -135,6 +140,7 @@ class SweepPoints(Sequence[SweepPoint]):
         self._base, self._name, self._keys, self._row, self._n = base, name, keys, row, n
         self._modes = modes
         self._ids: list[str] | None = None
+        self._built: dict[int, SweepPoint] = {}
 
     def __len__(self) -> int:
         return self._n
@@ -149,6 +155,8 @@ class SweepPoints(Sequence[SweepPoint]):
         if not -self._n <= i < self._n:
             raise IndexError(f"point {i}: the sweep has {self._n} points")
         i %= self._n
+        if i in self._built:
+            return self._built[i]
         values = self.values(i)
         try:
             sc = scenario_from_dict(
@@ -157,7 +165,10 @@ class SweepPoints(Sequence[SweepPoint]):
         except ScenarioError as exc:
             raise ScenarioError(f"{describe(i, values)}: {exc}") from None
         rid = scenario_id(sc)
-        return SweepPoint(i, values, dataclasses.replace(sc, name=f"{self._name}-{rid}"), rid)
+        point = SweepPoint(i, values, dataclasses.replace(sc, name=f"{self._name}-{rid}"), rid)
+        if len(self._built) < KEPT_POINTS:
+            self._built[i] = point
+        return point
 
     def run_ids(self) -> list[str]:
         """Every point's run id, in order; validates every point (once) and refuses two points

@@ -270,7 +270,7 @@ def run_sweep(
                 if isinstance(outcome, BaseException):
                     lost[ids[todo[i]]] = lost_rows(engines, outcome)
                 else:
-                    _record(store, outcome, sweep.points[todo[i]].scenario)
+                    _record(store, outcome, sweep.points, todo[i])
                 report.ran += 1
                 bar.update()
     except KeyboardInterrupt:
@@ -353,10 +353,10 @@ def _draw(
     return [*written, write_sweep_page(data, axes, engines, root)]
 
 
-def _record(store: SweepStore, outcome: PointOutcome, scenario: Scenario) -> None:
-    """Write a finished run: its histories first (if kept), then its part."""
+def _record(store: SweepStore, outcome: PointOutcome, points: Any, i: int) -> None:
+    """Write a finished run (point ``i``): its histories first (if kept), then its part."""
     if outcome.responses:
-        RunResult(scenario, outcome.responses, outcome.timings).write(
+        RunResult(points[i].scenario, outcome.responses, outcome.timings).write(
             store.history_dir(outcome.run_id), plot=False
         )
     store.write_part(outcome.run_id, outcome.rows)

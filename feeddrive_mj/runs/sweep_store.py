@@ -68,6 +68,9 @@ class SweepStore:
         self.engines = tuple(engines)
         self.parts = self.root / "parts"
         self.schema = part_schema(self.engines)
+        #: The rows of the parts this store wrote, by run id, as they read back: the merge
+        #: reads only the parts of earlier runs from disk.
+        self._written: dict[str, list[dict[str, Any]]] = {}
 
     def check_folder(self, identity: Mapping[str, Any], replace: bool = False) -> bool:
         """Check the folder before anything runs (nothing is written); True for a new sweep,
@@ -131,7 +134,9 @@ class SweepStore:
     def write_part(self, run_id: str, rows: Sequence[Mapping[str, Any]]) -> Path:
         """Write a finished run's rows atomically (the run then counts as finished)."""
         table = pa.Table.from_pylist([{"run_id": run_id, **r} for r in rows], schema=self.schema)
-        return atomic_write_bytes(self.part_path(run_id), _parquet_bytes(table))
+        path = atomic_write_bytes(self.part_path(run_id), _parquet_bytes(table))
+        self._written[run_id] = table.to_pylist()  # what the part reads back as (lossless)
+        return path
 
     def read_parts(self, run_ids: Sequence[str]) -> dict[str, list[dict[str, Any]]]:
         """The rows of the finished runs among ``run_ids``, by run id."""
@@ -161,7 +166,9 @@ class SweepStore:
             JSON-serialisable facts stored in results.parquet's schema metadata.
         """
         ids = sweep.points.run_ids()
-        found = {**(extra or {}), **self.read_parts(ids)}
+        earlier = self.read_parts([rid for rid in ids if rid not in self._written])
+        mine = {rid: self._written[rid] for rid in ids if rid in self._written}
+        found = {**(extra or {}), **earlier, **mine}
         order = {e: i for i, e in enumerate(self.engines)}
         rows = []
         for i, rid in enumerate(ids):
