@@ -2,7 +2,7 @@
 deflection magnified, e(t) in the panel; the ideal drive's video unchanged.
 
 One MuJoCo + reference run of a short move on the servo-v0.01 drive (0.4 to 0.5 in 4 time
-units, 8 in all: ~1 s of CPU for both engines) is shared by the module; the video only draws it.
+units, 8 in all) is shared by the module; the video only draws it.
 Where no headless OpenGL backend works, the rendering tests skip with the backend's message
 (CI must render).
 """
