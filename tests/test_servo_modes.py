@@ -293,3 +293,13 @@ def test_a_servo_modes_video_is_refused_in_one_line(tmp_path) -> None:
         "the ideal drive); remove [drive] to use it on the ideal drive (docs/drive.md, Not yet)"
     ]
     assert not out.exists()
+
+
+def test_an_unstable_loop_is_refused_in_one_line_naming_the_gain() -> None:
+    """Table feedback with servo-v0.01's K_v = 1 puts the axial mode right of the axis: its
+    receptance would not be a response, so the map is refused as a run is (docs/drive.md)."""
+    base = preset("servo-v0.01")
+    sc = dataclasses.replace(base, drive=dataclasses.replace(base.drive, feedback="table"))
+    with pytest.raises(ScenarioError, match=r"^drive\.K_v: the closed loop is unstable") as err:
+        modes_map(sc, positions=[0.2], engines="mujoco")
+    assert "\n" not in str(err.value)

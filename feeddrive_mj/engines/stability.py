@@ -60,17 +60,27 @@ def check_stability(scenario: Scenario) -> None:
     """
     if scenario.drive is None:
         return
-    from feeddrive_reference.servo import ServoModel, unstable_pole
+    from feeddrive_reference.servo import ServoModel
 
     model = ServoModel(scenario)
     for r in (scenario.motion.s_start, scenario.motion.s_end):
-        pole = unstable_pole(model.poles(r))
-        if pole is None:
-            continue
-        key, rate = culprit(scenario, r)
-        way = "lower" if rate > 0 else "raise"
-        raise ScenarioError(
-            f"{key}: the closed loop is unstable at s = {r:g}: pole {pole.real:.4g} "
-            f"{'+' if pole.imag >= 0 else '-'} {abs(pole.imag):.4g}j [1/time] has a positive "
-            f"real part; {way} {key} (or see docs/drive.md, Stability)"
-        )
+        check_poles(scenario, r, model.poles(r))
+
+
+def check_poles(scenario: Scenario, r: float, poles: np.ndarray) -> None:
+    """Refuse (one line naming the culprit gain, :func:`culprit`) a closed loop at rest on
+    ``r`` whose ``poles`` [1/time] have one right of the imaginary axis
+    (:func:`feeddrive_reference.servo.unstable_pole`): a modes map checks each engine's poles
+    at every position with it."""
+    from feeddrive_reference.servo import unstable_pole
+
+    pole = unstable_pole(np.asarray(poles))
+    if pole is None:
+        return
+    key, rate = culprit(scenario, r)
+    way = "lower" if rate > 0 else "raise"
+    raise ScenarioError(
+        f"{key}: the closed loop is unstable at s = {r:g}: pole {pole.real:.4g} "
+        f"{'+' if pole.imag >= 0 else '-'} {abs(pole.imag):.4g}j [1/time] has a positive "
+        f"real part; {way} {key} (or see docs/drive.md, Stability)"
+    )

@@ -38,6 +38,7 @@ from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.analysis import servo_modes as asm
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
+from feeddrive_mj.engines.stability import check_poles, check_stability
 from feeddrive_mj.inputs.drive import refuse_servo
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text, json_ready, provenance
@@ -338,11 +339,16 @@ def modes_map(
         Where the engines' linearizations run, one engine per job
         (:func:`feeddrive_mj.runs.executor.map_ordered`); default 1, this process.
     """
-    if scenario.drive is not None:  # before anything runs: every engine models the drive
-        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
+    if scenario.drive is not None:  # before anything runs: every engine models the drive,
+        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
+        check_stability(scenario)  # and the loop is stable at the travel's ends
     ends = (scenario.motion.s_start, scenario.motion.s_end)
     systems, timings = _systems(scenario, engines, (*pos, *ends), workers)
+    if scenario.drive is not None:  # a receptance needs a stable loop at every position
+        for sy in systems.values():
+            for x in sy:
+                check_poles(scenario, x["s"], np.linalg.eigvals(x["A"]))
     machine = scenario.machine
     modes, shapes = {}, {}
     for name, sy in systems.items():
