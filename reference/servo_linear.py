@@ -75,7 +75,8 @@ def closed_loop_system(model: ServoModel, s: float) -> LinearSystem:
 
     ``B`` and ``B_x`` are differences of the right-hand side in the cutting force (the
     equations are affine in f_cx and f_cy: exact to rounding); ``C`` and ``C_x`` the analytic
-    gradients of the cutting point's y and -x, the travel s included (the table is free).
+    gradients of the cutting point's y and -x at the table's own travel (``r`` less the loop's
+    static error without an integral), s included (the table is free).
     """
     sc = model.scenario
     A, idx = model.closed_loop_matrix(float(s))
@@ -96,10 +97,10 @@ def closed_loop_system(model: ServoModel, s: float) -> LinearSystem:
     n = len(idx)
     C = np.zeros((1, n))
     C_x = np.zeros((1, n))
-    grad = cutting_point_gradient(p, y0, float(s))
-    C[0, :5] = grad
+    travel = float(y0[5])  # the table's own s at rest (r less the loop's static error)
+    C[0, :5] = cutting_point_gradient(p, y0, travel)
     C[0, 5] = math.sin(float(y0[4]))  # d y_cut / d s = sin theta_B (the table is free)
-    C_x[0, :6] = -cutting_point_x_gradient(p, y0, float(s))  # along -x, the way f_cx acts
+    C_x[0, :6] = -cutting_point_x_gradient(p, y0, travel)  # along -x, the way f_cx acts
     return {
         "s": float(s),
         "coordinates": SERVO_COORDINATES,
@@ -110,7 +111,7 @@ def closed_loop_system(model: ServoModel, s: float) -> LinearSystem:
         "C_x": C_x,
         "controller": tuple(SERVO_STATE_NAMES[i] for i in idx[14:]),
         "equilibrium": rest_values(model, float(s)),
-        "cutting_point": cutting_point(p, y0, float(s)),
+        "cutting_point": cutting_point(p, y0, travel),
     }
 
 

@@ -145,28 +145,38 @@ def am_held_system():
     return linear_systems(preset("cycloidal-v0.01"), [0.4])[0]
 
 
-def test_static_compliances_are_those_of_the_rest_under_a_cutting_force() -> None:
-    """G(0) of both receptances equals the change of the closed loop's rest under +/- a small
-    cutting force, its cutting point measured from that rest (the travel s included): to
-    1e-7 (the rest's Newton converges to 1e-13 of its scales; the differences' step is 1e-6 of
-    the load)."""
+@pytest.mark.parametrize("loaded", [False, True], ids=["PI-unloaded", "P-loaded"])
+def test_static_compliances_are_those_of_the_rest_under_a_cutting_force(loaded: bool) -> None:
+    """G(0) of both receptances, on both engines, equals the change of the closed loop's rest
+    under +/- a small cutting force, its cutting point measured from that rest (the travel s
+    included): to 1e-7 (the rest's Newton converges to 1e-13 of its scales; the difference's
+    step is 1e-6 of the load). Loaded and without an integral the table rests f_P / (K_p K_v)
+    short of r: the output's gradient is taken at the table's own s (at r it erred by 1.6e-3)."""
     sc = preset("servo-v0.01")
-    result = modes_map(sc, positions=[0.4], engines="reference")
-    df = 1e-6
+    if loaded:
+        sc = dataclasses.replace(
+            sc,
+            cutting=dataclasses.replace(sc.cutting, f_cx=1e-2, f_cy=1e-2),
+            drive=dataclasses.replace(sc.drive, T_i=None),
+        )
+    result = modes_map(sc, positions=[0.4])
+    df = 1e-6 * (1.0 + 1e4 * sc.cutting.f_cx)
 
     def cut_at(**force):
-        other = dataclasses.replace(sc, cutting=dataclasses.replace(sc.cutting, **force))
+        pushed = {k: getattr(sc.cutting, k) + v for k, v in force.items()}
+        other = dataclasses.replace(sc, cutting=dataclasses.replace(sc.cutting, **pushed))
         model = ServoModel(other)
         y = model.rest_state(0.4)
         return cutting_point(model.params, y, float(y[5]))
 
-    (g_y,) = result.static_compliance()["reference:corrected"]
-    (g_x,) = result.static_compliance(True)["reference:corrected"]
     dy = (cut_at(f_cy=df)[1] - cut_at(f_cy=-df)[1]) / (2 * df)
     dx = -(cut_at(f_cx=df)[0] - cut_at(f_cx=-df)[0]) / (2 * df)  # along -x, the way f_cx acts
-    assert g_y == pytest.approx(dy, rel=1e-7)
-    assert g_x == pytest.approx(dx, rel=1e-7)
-    assert 0.0 < g_x < g_y  # the screw is stiffer than the guideways and supports
+    for engine in result.engines:
+        (g_y,) = result.static_compliance()[engine]
+        (g_x,) = result.static_compliance(True)[engine]
+        assert g_y == pytest.approx(dy, rel=1e-7), engine
+        assert g_x == pytest.approx(dx, rel=1e-7), engine
+    assert 0.0 < dx < dy or loaded  # unloaded: the screw is stiffer than the guideways
 
 
 def test_poles_of_modes_match_a_simulated_free_response() -> None:
