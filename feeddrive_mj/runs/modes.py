@@ -226,11 +226,12 @@ class ModesResult:
         return {
             "scenario": self.scenario.name,
             "units": du.to_dict(),
-            "coordinates": list(MODE_COORDINATES),
+            "coordinates": list(asm.SERVO_COORDINATES if self.frf_x else MODE_COORDINATES),
             "shape_normalisation": (
                 "each shape in its coordinates' units (length, rad), phase-aligned with its "
                 "dominant coordinate and scaled so that that coordinate moves its body's far "
-                "end by 1 length unit (participation = |shape| x (1, 1, L, 1, l))"
+                "end by 1 length unit (participation = |shape| x (1, 1, L, 1, l"
+                + (", 1, 1 for s, w))" if self.frf_x else "))")
             ),
             "engines": self.engines,
             "positions": list(self.positions),
@@ -325,6 +326,10 @@ def modes_map(
     workers: ExecutorLike = 1,
 ) -> ModesResult:
     """Each engine's modes at each held position, the shapes at s_start/s_end, the receptance.
+
+    With ``[drive]``: the closed loop's poles about its rest at ``r = s``, labelled
+    (:mod:`feeddrive_mj.analysis.servo_modes`), and the horizontal receptance too; an engine
+    without the servo drive or an unstable loop is refused in one line (docs/modes.md).
 
     Parameters
     ----------
