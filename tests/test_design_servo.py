@@ -190,6 +190,7 @@ def test_the_ideal_design_has_no_servo_part(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)  # 45 servo candidates on SciPy DOP853 and MuJoCo's Python path
 def test_the_full_servo_design_finds_what_the_docs_say(tmp_path):
     """Every candidate of servo-v0.01, the tight band, the reference ranking and MuJoCo
     confirming (docs/design.md, "servo-v0.01"): the fastest to settle is the asymmetric cycloid
@@ -198,7 +199,7 @@ def test_the_full_servo_design_finds_what_the_docs_say(tmp_path):
     measured 1.92 (need > 1.5: a wrong settling measure or shaper tuning moves it by far more);
     the engines' settling times measured within 1.5e-8 (their NRMSE ~1e-7 over a decay of
     time constant 3: 1e-6 bounds it with margin)."""
-    settings = Settings(robustness=False, settle_tolerance=TIGHT)
+    settings = Settings(robustness=False, settle_tolerance=TIGHT, confirm=2)
     design(SERVO, tmp_path, settings=settings, workers=2, progress=False)
     doc = json.loads((tmp_path / "design.json").read_text(encoding="utf-8"))
     a = doc["settling"]["against_paper"][REF]
