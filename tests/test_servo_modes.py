@@ -279,3 +279,17 @@ def test_servo_map_files_carry_the_poles_and_the_horizontal_receptance(
     (g0,) = result.static_compliance(True)["mujoco"][:1]
     assert doc["frf"]["x"]["static_compliance"]["mujoco"][0] == g0 * 1e6
     assert "closed loop" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_a_servo_modes_video_animates_a_closed_loop_pole(tmp_path) -> None:
+    """`video --mode` on a servo scenario animates the closed loop's oscillatory pole
+    (tests/test_servo_video.py checks the frames and the refusal of a real pole)."""
+    out = tmp_path / "mode.gif"
+    done = feeddrive(
+        "video", "--preset", "servo-v0.01", "--mode", "2", "--at", "0.4", "--out", str(out),
+        "--size", "160x90", "--fps", "5",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "mode 2: base rotation" in done.stdout
+    assert out.stat().st_size > 0
