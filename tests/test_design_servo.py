@@ -210,3 +210,21 @@ def test_the_full_servo_design_finds_what_the_docs_say(tmp_path):
     assert c["same_order"] and c["same_settling_order"], c
     assert c["max_settling_difference"] < 1e-6
     assert [m["number"] for m in doc["dominant_modes"]] == [2, 5]
+
+
+@pytest.mark.slow
+def test_both_engines_rank_by_settling_time(tmp_path):
+    """``--engines reference,mujoco``: every candidate on both, each engine's settling order,
+    the two compared. Threshold: the engines' settling times measured within 1.5e-8 on this
+    machine (NRMSE ~1e-7 of the following error): 1e-6."""
+    settings = Settings(bases=("asymmetric-r0.25",), shapers=("ZV",), robustness=False,
+                        settle_tolerance=TIGHT)  # fmt: skip
+    design(SERVO, tmp_path, "reference,mujoco", settings, workers=2, progress=False)
+    doc = json.loads((tmp_path / "design.json").read_text(encoding="utf-8"))
+    st = doc["settling"]
+    assert st["order"]["mujoco"] == st["order"][REF] and st["agreement"]["kendall_tau"] == 1.0
+    assert st["agreement"]["engines"] == ["mujoco", REF]
+    for r in doc["candidates"]:
+        a, b = (r["engines"][e]["servo"]["settling_time"] for e in ("mujoco", REF))
+        assert abs(a - b) < 1e-6, (r["name"], a, b)
+    assert "By settling time the engines agree" in (tmp_path / "design.md").read_text("utf-8")

@@ -206,6 +206,17 @@ def settling_section(
                 "after_stop_peak": rows[order[0]]["following_error"]["after_stop_peak"],
                 "after_stop_peak_paper": rows[best_paper]["following_error"]["after_stop_peak"],
             }
+    from feeddrive_mj import engines as registry
+
+    pairs = registry.comparison_pairs(plan.engines)
+    if pairs:  # two engines rank: their settling orders compared as their scores' are
+        from feeddrive_mj.design.ranking import agreement
+
+        sim, ref = pairs[0]
+        out["agreement"] = {
+            "engines": [sim, ref],
+            **agreement(out["order"][sim], out["order"][ref], top=5),
+        }
     mo = plan.scenario.motion
     out["band"] = tolerance * abs(mo.s_end - mo.s_start)
     out["settled_at_stop"] = {
@@ -281,6 +292,13 @@ def render(doc: Mapping[str, Any]) -> list[str]:
         *("| " + " | ".join(r) + " |" for r in rows),
         "",
     ]
+    g = st.get("agreement")
+    if g:
+        lines += [
+            f"By settling time the engines {'agree' if g['same_top'] else 'do NOT agree'} on the "
+            f"top {g['top']}; Kendall's tau over all {len(rows)}: {g['kendall_tau']:.3f}.",
+            "",
+        ]
     a = st["against_paper"].get(e)
     if a:
         lines += [
