@@ -158,7 +158,7 @@ class LinearSystem(TypedDict):
 
     s: float  # the held position of A along the base [length]
     coordinates: tuple[str, ...]  # the engine's n position coordinates, in state order
-    A: np.ndarray  # (2n, 2n) [1/time, 1/time^2]
+    A: np.ndarray  # (2n, 2n) [1/time, 1/time^2]; a closed loop's: 2n + k, k controller states
     B: np.ndarray  # (2n, 1) [state rate per force]
     C: np.ndarray  # (1, 2n) [length per state unit]
     equilibrium: dict[str, float]  # EQUILIBRIUM_KEYS at s

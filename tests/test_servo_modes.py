@@ -108,11 +108,15 @@ def servo_map():
     return modes_map(preset("servo-v0.01"), positions=[0.0, 0.4, 0.8])
 
 
-def test_engines_agree_on_the_closed_loop(servo_map) -> None:
+@pytest.mark.parametrize("name", ["servo-v0.01", "si-servo-axis"])
+def test_engines_agree_on_the_closed_loop(servo_map, name) -> None:
     """Each engine linearises its own model (the reference's equations; MuJoCo's servo.xml with
     its activations through mj_forward): frequencies and damping ratios agree to 1e-7
-    (measured 2.7e-9 and 1.3e-9: the central differences' rounding, ~1e-8 of a step), the
-    labels are the same, and both static compliances to 1e-7 (measured 4e-9)."""
+    (measured on the 41-position maps: 4.2e-10 and 1.3e-9 on servo-v0.01, 7.0e-11 and 7.5e-10
+    on si-servo-axis: the central differences' rounding, ~1e-8 of a step), the labels are the
+    same, and both static compliances to 1e-7 (measured <= 2.7e-9)."""
+    if name != "servo-v0.01":
+        servo_map = modes_map(preset(name), positions=[0.0, 0.2, 0.9])
     (pair,) = servo_map.agreement().values()
     assert pair["frequency"] <= 1e-7 and pair["damping_ratio"] <= 1e-7, pair
     assert pair["positions_with_other_mode_count"] == 0
@@ -137,6 +141,12 @@ def test_servo_modes_are_labelled_and_numbered(servo_map) -> None:
     assert [m.label for m in held] == [m.label for m in modes[:5]]
     axial = modes[5]
     assert dict(axial.participation_factors)["w"] > 0.5  # u - s dominates the axial mode
+    # the SI axis's integral pairs with its velocity loop: one oscillatory pair, mode 1
+    si = modes_map(preset("si-servo-axis"), positions=[0.2], engines="reference").modes
+    assert [m.label for m in si["reference:corrected"][0]] == [
+        "velocity loop", "base horizontal", "base vertical", "base rotation", "drive axial",
+        "table vertical", "table rotation", "position loop", "current lag",
+    ]  # fmt: skip
 
 
 def am_held_system():
