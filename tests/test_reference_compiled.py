@@ -253,3 +253,67 @@ def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
     assert "needs numba" in lines[2]
     notes = [ln for ln in proc.stderr.splitlines() if "numba is not installed" in ln]
     assert len(notes) == 1, proc.stderr
+
+
+def test_every_kernel_is_built_under_the_cache_lock(monkeypatch) -> None:
+    """numba's cache index is read, changed and written back without a lock, so two processes
+    compiling different kernels of one builder at once leave one kernel's code under the
+    other's key (compiled.py, "Cache"). Every build (compile or load) runs inside
+    ``compiled._cache_lock``, and the lock excludes another process."""
+    import contextlib
+
+    from feeddrive_reference import _kernels
+
+    inside: list[bool] = [False]
+    built: list[str] = []
+
+    @contextlib.contextmanager
+    def lock():
+        inside[0] = True
+        try:
+            yield
+        finally:
+            inside[0] = False
+
+    def builder(name):
+        def build(*args, **kwargs):
+            assert inside[0], f"{name} built outside the cache lock"
+            built.append(name)
+            return lambda *a, **k: None
+
+        return build
+
+    monkeypatch.setattr(compiled, "_cache_lock", lock)
+    fake = type("FakeKernels", (), {n: staticmethod(builder(n)) for n in
+                                    ("build_function", "build_callback")})  # fmt: skip
+    k = compiled.Kernels(fake)
+    k.function("corrected", compiled.KIND_POLY)
+    k.callback("as-printed", compiled.KIND_SHAPED)
+    servo_keys = ("servo", "servo_callback")
+    saved = {key: compiled._STATE.pop(key) for key in servo_keys if key in compiled._STATE}
+    try:
+        for name in ("build_servo", "build_servo_callback"):
+            monkeypatch.setattr(_kernels, name, builder(name))
+        compiled.servo_kernel()
+        compiled.servo_callback()
+    finally:  # the process keeps its real servo kernels
+        for key in servo_keys:
+            compiled._STATE.pop(key, None)
+        compiled._STATE.update(saved)
+    assert built == ["build_function", "build_callback", "build_servo", "build_servo_callback"]
+    # the real lock: held here, another process cannot take it
+    probe = (
+        "import fcntl, os, sys\n"
+        "fd = os.open(sys.argv[1], os.O_RDWR)\n"
+        "try:\n"
+        "    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)\n"
+        "except BlockingIOError:\n"
+        "    print('held')\n"
+    )
+    monkeypatch.undo()
+    with compiled._cache_lock():
+        proc = subprocess.run(
+            [sys.executable, "-c", probe, str(compiled.CACHE_LOCK)],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+    assert proc.stdout.strip() == "held", proc.stderr
