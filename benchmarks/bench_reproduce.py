@@ -9,7 +9,15 @@ own wall times (below 1 when the worker processes overlap the runs; what exceeds
 share is the files, figures, report and start-up), and the job's CPU time over its wall time
 (how much of the 2 cores it keeps busy). The budget is 5 s on an idle 2-core machine.
 
+With ``--baseline DIR`` (a source tree of another revision, e.g. ``git archive REV | tar x -C
+DIR``, with the MuJoCo side's native extension copied or built in it) each repeat also runs the
+job of that tree, back to back with this one (order alternating), with the same interpreter and
+packages (``DIR`` first on ``PYTHONPATH``), and prints the ratios this / baseline of the CPU time
+and of the wall time, per repeat, min and median: what carries over from a shared machine is the
+CPU ratio.
+
     .venv/bin/python benchmarks/bench_reproduce.py [--workers N] [--no-sensitivity] [--repeat K]
+        [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -28,20 +36,36 @@ from pathlib import Path
 BUDGET_S = 5.0
 
 
-def one_job(jobs: int | None, sensitivity: bool) -> dict:
-    """Run ``feeddrive reproduce`` once (a fresh process): wall, CPU and its timing.json."""
+def source_path(tree: Path, tmp: str) -> str:
+    """A ``PYTHONPATH`` entry that imports ``tree``'s packages: ``feeddrive_mj`` and the
+    reference (``reference/``, installed as ``feeddrive_reference``), as links in ``tmp``."""
+    links = Path(tmp) / "baseline-path"
+    links.mkdir()
+    (links / "feeddrive_mj").symlink_to(tree.resolve() / "feeddrive_mj")
+    (links / "feeddrive_reference").symlink_to(tree.resolve() / "reference")
+    return str(links)
+
+
+def one_job(jobs: int | None, sensitivity: bool, tree: Path | None = None) -> dict:
+    """Run ``feeddrive reproduce`` once (a fresh process; of ``tree``'s sources if given):
+    wall, CPU and its timing.json."""
     cli = Path(sys.executable).with_name("feeddrive")
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [str(cli), "reproduce", "--out", tmp]
+        cmd = [str(cli), "reproduce", "--out", str(Path(tmp) / "out")]
         cmd += ["--workers", str(jobs)] if jobs else []
         cmd += [] if sensitivity else ["--no-sensitivity"]
+        env = dict(os.environ)
+        if tree is not None:
+            env["PYTHONPATH"] = source_path(tree, tmp)
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run(cmd, capture_output=True, text=True, check=True, timeout=900, cwd=tmp)
+        subprocess.run(
+            cmd, capture_output=True, text=True, check=True, timeout=900, cwd=tmp, env=env
+        )
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the job and its workers
         cpu = sum(getattr(after, f) - getattr(before, f) for f in ("ru_utime", "ru_stime"))
-        timing = json.loads((Path(tmp) / "timing.json").read_text())
+        timing = json.loads((Path(tmp) / "out" / "timing.json").read_text())
     return {"wall": wall, "cpu": cpu, "timing": timing}
 
 
@@ -54,9 +78,18 @@ def main() -> int:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--no-sensitivity", action="store_true")
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--baseline", type=Path, default=None, help="another revision's source tree")
     args = p.parse_args()
+    if args.baseline is not None and not (args.baseline / "feeddrive_mj").is_dir():
+        p.error(f"--baseline: {args.baseline} holds no feeddrive_mj/ (a source tree)")
 
-    runs = [one_job(args.workers, not args.no_sensitivity) for _ in range(args.repeat)]
+    runs, base = [], []
+    for k in range(args.repeat):
+        if args.baseline is not None and k % 2 == 1:
+            base.append(one_job(args.workers, not args.no_sensitivity, args.baseline))
+        runs.append(one_job(args.workers, not args.no_sensitivity))
+        if args.baseline is not None and k % 2 == 0:
+            base.append(one_job(args.workers, not args.no_sensitivity, args.baseline))
     walls = [r["wall"] for r in runs]
     print(f"{os.cpu_count()} CPUs, jobs = {args.workers or 'default'}, {args.repeat} repeats")
     print(f"{'measure':<44}{'min':>8}{'median':>8}")
@@ -85,6 +118,14 @@ def main() -> int:
     busy = [r["cpu"] / r["wall"] for r in runs]
     print(f"{'ratio process wall / engine runs sum':<44}{_mm(ratio)}")
     print(f"{'ratio CPU time / process wall (2 = both busy)':<44}{_mm(busy)}")
+    print(f"{'CPU time of the job and its workers [s]':<44}{_mm([r['cpu'] for r in runs])}")
+    if base:
+        print(f"{'baseline: process wall time [s]':<44}{_mm([b['wall'] for b in base])}")
+        print(f"{'baseline: CPU time [s]':<44}{_mm([b['cpu'] for b in base])}")
+        cpu_ratio = [r["cpu"] / b["cpu"] for r, b in zip(runs, base, strict=True)]
+        wall_ratio = [r["wall"] / b["wall"] for r, b in zip(runs, base, strict=True)]
+        print(f"{'ratio CPU time, this / baseline':<44}{_mm(cpu_ratio)}")
+        print(f"{'ratio wall time, this / baseline':<44}{_mm(wall_ratio)}")
     return 0
 
 
