@@ -38,7 +38,7 @@ from feeddrive_mj.analysis import modes as am
 from feeddrive_mj.analysis import servo_modes as asm
 from feeddrive_mj.checks import ScenarioError
 from feeddrive_mj.contract import MODE_COORDINATES, LinearSystem
-from feeddrive_mj.inputs.drive import refuse_servo
+from feeddrive_mj.engines.stability import check_poles, check_stability
 from feeddrive_mj.inputs.scenario import Scenario
 from feeddrive_mj.provenance import atomic_write_text, json_ready, provenance
 from feeddrive_mj.runs.executor import ExecutorLike, map_ordered
@@ -225,11 +225,12 @@ class ModesResult:
         return {
             "scenario": self.scenario.name,
             "units": du.to_dict(),
-            "coordinates": list(MODE_COORDINATES),
+            "coordinates": list(asm.SERVO_COORDINATES if self.frf_x else MODE_COORDINATES),
             "shape_normalisation": (
                 "each shape in its coordinates' units (length, rad), phase-aligned with its "
                 "dominant coordinate and scaled so that that coordinate moves its body's far "
-                "end by 1 length unit (participation = |shape| x (1, 1, L, 1, l))"
+                "end by 1 length unit (participation = |shape| x (1, 1, L, 1, l"
+                + (", 1, 1 for s, w))" if self.frf_x else "))")
             ),
             "engines": self.engines,
             "positions": list(self.positions),
@@ -325,6 +326,10 @@ def modes_map(
 ) -> ModesResult:
     """Each engine's modes at each held position, the shapes at s_start/s_end, the receptance.
 
+    With ``[drive]``: the closed loop's poles about its rest at ``r = s``, labelled
+    (:mod:`feeddrive_mj.analysis.servo_modes`), and the horizontal receptance too; an engine
+    without the servo drive or an unstable loop is refused in one line (docs/modes.md).
+
     Parameters
     ----------
     scenario : Scenario
@@ -338,11 +343,16 @@ def modes_map(
         Where the engines' linearizations run, one engine per job
         (:func:`feeddrive_mj.runs.executor.map_ordered`); default 1, this process.
     """
-    if scenario.drive is not None:  # before anything runs: every engine models the drive
-        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
     pos = map_positions(scenario) if positions is None else tuple(float(s) for s in positions)
+    if scenario.drive is not None:  # before anything runs: every engine models the drive,
+        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
+        check_stability(scenario)  # and the loop is stable at the travel's ends
     ends = (scenario.motion.s_start, scenario.motion.s_end)
     systems, timings = _systems(scenario, engines, (*pos, *ends), workers)
+    if scenario.drive is not None:  # a receptance needs a stable loop at every position
+        for sy in systems.values():
+            for x in sy:
+                check_poles(scenario, x["s"], np.linalg.eigvals(x["A"]))
     machine = scenario.machine
     modes, shapes = {}, {}
     for name, sy in systems.items():
@@ -369,17 +379,19 @@ def modes_map(
 def modes_at(
     scenario: Scenario, s: float, engines: str | Sequence[str] | None = None
 ) -> dict[str, list[am.Mode]]:
-    """Each engine's modes with the table held at ``s`` [length] (for the mode video).
+    """Each engine's modes with the table held at ``s`` [length] (for the mode video); with
+    ``[drive]`` the closed loop's at rest on ``s`` (:mod:`feeddrive_mj.analysis.servo_modes`).
 
     Raises
     ------
     ScenarioError
         ``s`` off the allowed range (one line naming ``at``).
     """
-    refuse_servo(scenario, "a mode's video")
+    if scenario.drive is not None:  # before anything runs: every engine models the drive
+        engine_registry.refuse_servo(engine_registry.select(engines), scenario)
     (s,) = map_positions(scenario, at=[s])
     systems, _ = _systems(scenario, engines, [s])
-    return {name: am.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}
+    return {name: asm.modes_of(sy[0], scenario.machine) for name, sy in systems.items()}
 
 
 def summary_lines(result: ModesResult) -> list[str]:
