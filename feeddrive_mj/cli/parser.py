@@ -237,7 +237,9 @@ def _video(sub) -> None:
 
 
 def _modes(sub) -> None:
-    p = sub.add_parser("modes", help="natural frequencies along the travel, mode shapes, FRF")
+    p = sub.add_parser(
+        "modes", help="natural frequencies along the travel (servo: closed-loop poles), shapes, FRF"
+    )
     _add_scenario_args(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument(
