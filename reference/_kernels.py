@@ -34,6 +34,15 @@ from feeddrive_mj.motion.base import AccelerationSeries, Piece
 from feeddrive_mj.motion.poly import PolyPiece, horner
 from feeddrive_mj.motion.shaped import ShapedPiece
 
+#: numba's error model for every kernel: a division by zero gives inf or NaN, as in C, instead
+#: of raising. A trial stage of an oversized step can land on a state where a denominator of
+#: the equations vanishes (on si-servo-axis at rtol 1e-6, the servo's ``f_P(a=1) - f_P(a=0)``);
+#: a NaN derivative makes that step's error norm NaN and the integrator rejects it and shrinks
+#: the step, on both paths. With numba's default ("python") the exception would escape SciPy's
+#: loop, and inside CyRK's C loop a C callback cannot raise at all: numba prints it and the
+#: derivative written is undefined. Results are unchanged wherever a denominator is non-zero.
+ERROR_MODEL = "numpy"
+
 #: Piece kinds in the buffer (``buffer[PIECE_AT]``; :data:`feeddrive_reference.compiled.KINDS`).
 KIND_PIECE, KIND_POLY, KIND_SHAPED = 0.0, 1.0, 2.0
 
@@ -254,7 +263,7 @@ def build_function(
     """
     motion, rates = MOTIONS[kind], RATES[variant]
 
-    @njit(cache=True)
+    @njit(cache=True, error_model=ERROR_MODEL)
     def rhs(rec, buf, t, y):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         s, V, acc = motion(buf, piece_at, t)
@@ -273,7 +282,7 @@ def build_callback(
     """
     motion, rates = MOTIONS[kind], RATES[variant]
 
-    @cfunc(CFUNC_SIGNATURE, cache=True)
+    @cfunc(CFUNC_SIGNATURE, cache=True, error_model=ERROR_MODEL)
     def c_rhs(dy, t, y, args):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         rec = carray(args, 1, dtype=record_dtype)
@@ -310,7 +319,7 @@ def build_servo(source_key: str) -> Callable[..., np.ndarray]:
     :data:`feeddrive_reference.compiled.SERVO_DTYPE`, shape (1,); returns ``dy/dt``, (16,)
     (:func:`servo_rates`)."""
 
-    @njit(cache=True)
+    @njit(cache=True, error_model=ERROR_MODEL)
     def rhs_servo(data, t, y):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         return servo_rates(data, t, y)
@@ -324,7 +333,7 @@ def build_servo_callback(source_key: str, servo_dtype: np.dtype, count_at: int) 
     float64 field ``count_at`` counts the calls (as :func:`build_callback`'s buffer does)."""
     n_fields = len(servo_dtype.names)
 
-    @cfunc(CFUNC_SIGNATURE, cache=True)
+    @cfunc(CFUNC_SIGNATURE, cache=True, error_model=ERROR_MODEL)
     def c_servo(dy, t, y, args):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         out = servo_rates(carray(args, 1, dtype=servo_dtype), t, carray(y, N_SERVO))

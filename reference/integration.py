@@ -229,7 +229,10 @@ class ReferenceModel:
         """
         s, V, acc = segment.motion(t)
         yl = y.tolist()
-        h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = self._solve(yl, s, V, acc, segment.sigma, math)
+        try:
+            h1dd, h3dd, h5dd, thmdd, thbdd, _, _ = self._solve(yl, s, V, acc, segment.sigma, math)
+        except ZeroDivisionError:  # a trial stage off the solution: NaN, so the step is rejected
+            return np.full(len(yl), np.nan)  # (as the compiled kernels: _kernels.ERROR_MODEL)
         return np.array([yl[5], yl[6], yl[7], yl[8], yl[9], h1dd, h3dd, h5dd, thmdd, thbdd])
 
     def segment_rhs(self, segment: Segment) -> tuple[Callable[..., np.ndarray], tuple]:

@@ -92,10 +92,14 @@ def segment(
     from scipy.integrate import solve_ivp  # the SciPy path only: its import costs a second
 
     fun, args = model.segment_rhs(seg)
-    sol = solve_ivp(
-        fun, (t, t_stop), y, method=METHOD, t_eval=grid, args=args or None, rtol=rtol,
-        atol=atol,
-    )  # fmt: skip
+    # A trial stage off the solution may give a NaN derivative (the kernels' error model); its
+    # step is rejected, and what is accepted is checked finite below: SciPy's warning about the
+    # NaN in that rejected step's error estimate says nothing more.
+    with np.errstate(invalid="ignore"):
+        sol = solve_ivp(
+            fun, (t, t_stop), y, method=METHOD, t_eval=grid, args=args or None, rtol=rtol,
+            atol=atol,
+        )  # fmt: skip
     if sol.status != 0 or sol.y.shape[1] != grid.size or not np.isfinite(sol.y).all():
         t_fail = float(sol.t[-1]) if len(sol.t) else t  # a list when it fails early
         _diverged(model, t_fail, t, t_stop, sol.message)

@@ -78,7 +78,10 @@ class ServoModel(ReferenceModel):
         """``dy/dt`` of the 16 servo states on one segment (the pure-Python definition)."""
         r, rd, rdd = segment.motion(t)
         yl = y.tolist()
-        o = servo(self.params, self.dparams, yl, r, rd, rdd, math)
+        try:
+            o = servo(self.params, self.dparams, yl, r, rd, rdd, math)
+        except ZeroDivisionError:  # a trial stage off the solution: rejected (_kernels.ERROR_MODEL)
+            return np.full(N_SERVO, np.nan)
         return np.array([*yl[7:14], *o[:9]])
 
     def segment_rhs(self, segment: Segment) -> tuple[Any, tuple]:

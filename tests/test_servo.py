@@ -426,3 +426,24 @@ def test_a_servo_run_writes_its_folder(tmp_path) -> None:
     assert "tracking_error" not in summary  # the following error is the servo block's
     assert summary["parameters"]["drive"]["k_a"] == 50.0
     assert written["response.png"].stat().st_size > 0
+
+
+#: A loose tolerance's run against one at rtol 1e-10, NRMSE over the deflections, s, u, f_P and
+#: e: at rtol 1e-6 the measured truncation error is 2.6e-6 on si-servo-axis (every path), so
+#: 2e-5 bounds it with room and is still far below a run that went wrong (order 1).
+LOOSE_RUN_NRMSE = 2e-5
+
+
+@pytest.mark.parametrize(
+    ("integrator", "compiled"), [("scipy", False), ("scipy", True), ("cyrk", True)]
+)
+def test_a_trial_stage_off_the_solution_is_rejected_not_raised(integrator, compiled) -> None:
+    """At rtol 1e-6 a trial stage of an oversized step on si-servo-axis lands where the servo's
+    ``f_P(a=1) - f_P(a=0)`` vanishes: every right-hand side gives NaN there (the kernels'
+    error model, the Python one by catching the division), the step is rejected, and the run
+    ends on the solution with no warning (pytest turns warnings into errors)."""
+    sc = preset("si-servo-axis")
+    fine = fr.simulate_servo(sc, 1e-10)["signals"]
+    out = fr.simulate_servo(sc, 1e-6, integrator=integrator, compiled=compiled)["signals"]
+    for key in ("h1", "h3", "s", "u", "f_P", "e"):
+        assert nrmse(out[key], fine[key]) <= LOOSE_RUN_NRMSE, key
