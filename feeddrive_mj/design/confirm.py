@@ -1,13 +1,14 @@
 """MuJoCo confirming the reference's ranking on a stated subset (the default ``feeddrive design``).
 
-With ``engine="reference"`` the reference (the compiled CyRK path) runs every candidate, the
-effect diagnostics and the robustness study and decides the ranking; MuJoCo then reruns a
-stated subset (:func:`confirmed_names`): the reference's top :data:`CONFIRM_TOP`, the given
-program and the best of the paper's programs. For each, the engines' residual vibrations are
-compared signal by signal (relative difference) and their kept signals by NRMSE, and MuJoCo's
-order of the subset (its residuals scored against its own run of the given program, with the
-reference's floors) is compared with the reference's. ``engine="both"`` keeps the full
-two-engine ranking instead (every candidate and the effect diagnostics on both).
+With the default engines (``engines=None``) the reference (the compiled CyRK path) runs every
+candidate, the effect diagnostics and the robustness study and decides the ranking; MuJoCo then
+reruns a stated subset (:func:`confirmed_names`): the reference's top :data:`CONFIRM_TOP`, the
+given program and the best of the paper's programs. For each, the engines' residual vibrations
+are compared signal by signal (relative difference) and their kept signals by NRMSE, and
+MuJoCo's order of the subset (its residuals scored against its own run of the given program,
+with the reference's floors) is compared with the reference's. ``engines=("reference",
+"mujoco")`` (``--engines reference,mujoco``) keeps the full two-engine ranking instead (every
+candidate and the effect diagnostics on both).
 """
 
 from __future__ import annotations
@@ -141,7 +142,7 @@ def render(doc: Mapping[str, Any]) -> list[str]:
         f"The ranking, the effects and the robustness study are the reference's "
         f"({c['ranked_by']}, every candidate); MuJoCo reran {n} of them: the reference's top "
         f"{top}, the given program and the best of the paper's programs "
-        "(`--engine both` ranks every candidate on both engines).",
+        "(`--engines reference,mujoco` ranks every candidate on both engines).",
         "",
         "| reference # | candidate | MuJoCo score | largest residual difference | NRMSE (max) |",
         "|---|---|---|---|---|",
