@@ -30,17 +30,13 @@ so that ``p.M`` in the equations reads a field by name, ``"E2-coriolis" in fixes
 flag (an overload of ``in``, :mod:`feeddrive_reference._kernels`), and the piece's ``at`` runs
 on a named-tuple view of its constants.
 
-Cache: the kernels are compiled once and kept on disk (numba's ``cache=True``: in the package's
-``__pycache__``, or in numba's user-wide cache directory where that is not writable, e.g. a
-system-wide install), so a later process loads them in a fraction of a second instead of
-compiling. numba keeps one index file per builder of :mod:`_kernels` for all its kernels, and
-two processes that compile different kernels of one builder at the same time overwrite each
-other's index entry and data file (a later load then finds another kernel's code under its key),
-so each kernel is compiled or loaded under one lock file per machine (:func:`_cache_lock`:
-``fcntl.flock``, where the platform has it). numba checks only the freshness of the file that
-defines a kernel; the kernels also compile equations.py, the motion pieces and errata.py's fix
-ids, so their hash :data:`SOURCE_KEY` is in each kernel's closure, which numba's cache key
-includes: an edit there compiles afresh instead of loading a stale kernel.
+Cache: the kernels are compiled once and kept on disk (numba's ``cache=True``: in the
+package's ``__pycache__``, or in numba's user-wide cache directory where that is not
+writable, e.g. a system-wide install), so a later process loads them in a fraction of a second
+instead of compiling. numba checks only the freshness of the file that defines a kernel; the
+kernels also compile equations.py, the motion pieces and errata.py's fix ids, so their hash
+:data:`SOURCE_KEY` is in each kernel's closure, which numba's cache key includes: an edit there
+compiles afresh instead of loading a stale kernel.
 
 numba is imported on first use. Without it, :func:`kernels` returns ``None`` after saying so
 once on stderr, and the reference runs its pure-Python right-hand side with SciPy (the same
@@ -49,13 +45,10 @@ results). Imports numpy, the equations and the motion pieces; numba when asked f
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
-import os
 import sys
-import tempfile
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -195,32 +188,6 @@ def servo_data(params: Parameters, drive: DriveParameters, piece: Piece) -> np.n
     return rec
 
 
-#: The lock file that serializes the kernels' compilation and loading between processes.
-CACHE_LOCK = Path(tempfile.gettempdir()) / "feeddrive_reference-kernels.lock"
-
-
-@contextlib.contextmanager
-def _cache_lock() -> Iterator[None]:
-    """Hold :data:`CACHE_LOCK` (module docstring, "Cache") while a kernel is built: an
-    exclusive ``fcntl.flock``, released when the block ends. Where there is no ``fcntl`` or the
-    file cannot be opened, nothing is locked."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not a POSIX platform
-        yield
-        return
-    try:
-        fd = os.open(CACHE_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError:  # pragma: no cover - e.g. another user's file
-        yield
-        return
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)  # closing the descriptor releases the lock
-
-
 def servo_kernel() -> Callable[..., np.ndarray] | None:
     """The compiled servo right-hand side ``kernel(data, t, y)`` (16 states), or ``None``
     without numba (:func:`kernels` says so once)."""
@@ -229,10 +196,9 @@ def servo_kernel() -> Callable[..., np.ndarray] | None:
     if "servo" not in _STATE:
         from feeddrive_reference import _kernels
 
-        with _cache_lock():
-            kern = _kernels.build_servo(SOURCE_KEY)
-            probe = np.ones(1, dtype=SERVO_DTYPE)  # all ones: every division finite
-            kern(probe, 0.0, np.zeros(servo_equations.N_SERVO))
+        kern = _kernels.build_servo(SOURCE_KEY)
+        probe = np.ones(1, dtype=SERVO_DTYPE)  # all ones: every division finite
+        kern(probe, 0.0, np.zeros(servo_equations.N_SERVO))
         _STATE["servo"] = kern
     return _STATE["servo"]
 
@@ -245,10 +211,9 @@ def servo_callback() -> Any:
     if "servo_callback" not in _STATE:
         from feeddrive_reference import _kernels
 
-        with _cache_lock():
-            _STATE["servo_callback"] = _kernels.build_servo_callback(
-                SOURCE_KEY, SERVO_DTYPE, SERVO_NFEV_AT
-            )
+        _STATE["servo_callback"] = _kernels.build_servo_callback(
+            SOURCE_KEY, SERVO_DTYPE, SERVO_NFEV_AT
+        )
     return _STATE["servo_callback"]
 
 
@@ -277,10 +242,9 @@ class Kernels:
         """The numba kernel of ``variant`` and piece ``kind`` (:data:`KINDS`)."""
         key = (variant, kind)
         if key not in self._functions:
-            with _cache_lock():
-                fn = self._module.build_function(variant, kind, SOURCE_KEY, PIECE_AT)
-                buf = segment_data(_PROBE_PARAMS, _PROBES[kind], 1.0)
-                fn(record_of(buf), buf, 0.5, np.zeros(N_STATES))  # compiles or loads it now
+            fn = self._module.build_function(variant, kind, SOURCE_KEY, PIECE_AT)
+            buf = segment_data(_PROBE_PARAMS, _PROBES[kind], 1.0)
+            fn(record_of(buf), buf, 0.5, np.zeros(N_STATES))  # compiles or loads it now
             self._functions[key] = fn
         return self._functions[key]
 
@@ -288,10 +252,9 @@ class Kernels:
         """The C callback of ``variant`` and ``kind`` (numba's ``CFunc``: ``.address``)."""
         key = (variant, kind)
         if key not in self._callbacks:
-            with _cache_lock():
-                self._callbacks[key] = self._module.build_callback(
-                    variant, kind, SOURCE_KEY, RECORD_DTYPE, PIECE_AT, NFEV_AT
-                )
+            self._callbacks[key] = self._module.build_callback(
+                variant, kind, SOURCE_KEY, RECORD_DTYPE, PIECE_AT, NFEV_AT
+            )
         return self._callbacks[key]
 
     def rhs(self, variant: str, buf: np.ndarray, callback: bool = False) -> Callable[..., Any]:
