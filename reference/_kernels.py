@@ -252,6 +252,22 @@ CFUNC_SIGNATURE = types.void(
 )
 
 
+def _own_name(fn: Callable[..., Any], variant: str, kind: float) -> Callable[..., Any]:
+    """``fn`` named after its variant and piece kind, before numba compiles it.
+
+    numba names a compiled function's symbols and its environment after the Python function's
+    qualified name and a counter of the compiling process, and keeps one cache index file per
+    qualified name. The closures of one builder share a name, so two kernels compiled in two
+    processes (pool workers, test workers) can carry the same symbol names: a process that
+    loads both from the cache then reads one kernel's environment for the other
+    ("'descr' is NULL" when it returns its array), and two processes that compile two of them
+    at once write one index file. A name of its own per kernel keeps both apart."""
+    name = f"{fn.__name__}_{variant.replace('-', '_')}_{int(kind)}"
+    fn.__name__ = name
+    fn.__qualname__ = f"{fn.__qualname__.rsplit('.', 1)[0]}.{name}"
+    return fn
+
+
 def build_function(
     variant: str, kind: float, source_key: str, piece_at: int
 ) -> Callable[..., np.ndarray]:
@@ -263,13 +279,12 @@ def build_function(
     """
     motion, rates = MOTIONS[kind], RATES[variant]
 
-    @njit(cache=True, error_model=ERROR_MODEL)
     def rhs(rec, buf, t, y):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         s, V, acc = motion(buf, piece_at, t)
         return rates(rec, y, s, V, acc)
 
-    return rhs
+    return njit(cache=True, error_model=ERROR_MODEL)(_own_name(rhs, variant, kind))
 
 
 def build_callback(
@@ -282,7 +297,6 @@ def build_callback(
     """
     motion, rates = MOTIONS[kind], RATES[variant]
 
-    @cfunc(CFUNC_SIGNATURE, cache=True, error_model=ERROR_MODEL)
     def c_rhs(dy, t, y, args):
         key = source_key  # noqa: F841  (in the closure: part of numba's cache key)
         rec = carray(args, 1, dtype=record_dtype)
@@ -294,7 +308,9 @@ def build_callback(
             dyv[k] = out[k]
         buf[count_at] += 1.0
 
-    return c_rhs
+    return cfunc(CFUNC_SIGNATURE, cache=True, error_model=ERROR_MODEL)(
+        _own_name(c_rhs, variant, kind)
+    )
 
 
 piece_at = Piece.at  # compiled by the registration of the views' ``at`` methods (above)

@@ -253,3 +253,16 @@ def test_without_numba_the_python_path_runs_and_says_so_once() -> None:
     assert "needs numba" in lines[2]
     notes = [ln for ln in proc.stderr.splitlines() if "numba is not installed" in ln]
     assert len(notes) == 1, proc.stderr
+
+
+def test_each_kernel_has_a_name_of_its_own() -> None:
+    """numba names a kernel's symbols, environment and cache index after its qualified name;
+    kernels of one name compiled in two processes collide when one process loads both
+    ("'descr' is NULL": _kernels._own_name). Every kernel's name is its own."""
+    k = compiled.kernels()
+    names = [k.function(v, kind).py_func.__qualname__ for v in reference.VARIANTS
+             for kind in compiled.KINDS]  # fmt: skip
+    names += [
+        k.callback(v, kind).__qualname__ for v in reference.VARIANTS for kind in compiled.KINDS
+    ]
+    assert len(set(names)) == len(names), names
