@@ -153,3 +153,25 @@ def test_decimated_lines_are_shorter_than_the_data(fake_results):
     resp = next(iter(fake_results.values())).responses["mujoco"]
     td, _ = figures.decimate(resp.time, resp.signals["h1"])
     assert len(td) == 2 * figures.BUCKETS < len(resp.time)
+
+
+def test_a_laid_out_figure_is_drawn_once_per_file_and_the_same(fake_results, tmp_path):
+    # tight_layout leaves a placeholder layout engine, and any engine makes savefig draw the
+    # whole figure twice; save_figure drops it. The file must be the same, pixel for pixel
+    # (tolerance 0: the same drawing at the same size, only the extra pass is gone).
+    import matplotlib.image as mimg
+
+    from feeddrive_mj.viz import plots
+
+    spec = next(s for s in figures.FIGURES if s.name == figures.KEY_FIGURE)
+    kept = figures.draw(spec, fake_results)
+    kept.savefig(tmp_path / "kept.png", format="png", dpi=110)  # placeholder engine kept
+    fig = figures.draw(spec, fake_results)
+    draws = []
+    fig.draw = lambda renderer, _draw=fig.draw: draws.append(1) or _draw(renderer)
+    plots.save_figure(fig, tmp_path / "once.png", close=False)
+    assert fig.get_layout_engine() is None
+    assert len(draws) == 1, "one draw for one file"
+    a, b = mimg.imread(tmp_path / "kept.png"), mimg.imread(tmp_path / "once.png")
+    assert a.shape == b.shape
+    assert np.abs(a - b).max() == 0

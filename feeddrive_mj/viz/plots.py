@@ -85,6 +85,7 @@ def save_figure(
     (it is not in pyplot's list, so nothing else holds it)."""
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower()
+    _drop_finished_layout(fig)
     meta = dict(metadata or {})
     if fmt == "svg":
         meta = {"Description": meta.get("Description", "")} if meta else None
@@ -95,6 +96,23 @@ def save_figure(
         if close:
             fig.clear()
     return path
+
+
+def _drop_finished_layout(fig: Figure) -> None:
+    """Forget the placeholder layout engine that ``Figure.tight_layout`` leaves behind.
+
+    Its layout is already applied, but any engine makes every ``savefig`` first draw the whole
+    figure once more (a layout pass whose result the placeholder ignores), which doubles the
+    cost of each file; without it the file is drawn once, pixel for pixel the same.
+    """
+    import matplotlib
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        # None means "as the rc says": pin the rc so that None is no engine at all
+        rc = {"figure.autolayout": False, "figure.constrained_layout.use": False}
+        with matplotlib.rc_context(rc):
+            fig.set_layout_engine(None)
 
 
 def provenance_metadata(scenario: Scenario | None = None) -> dict[str, str]:
