@@ -369,6 +369,7 @@ def test_view_serves_the_machine_and_the_time_slider_moves_it(browser, run_dir):
             rc = proc.wait(timeout=60)
         except subprocess.TimeoutExpired:
             proc.kill()
+            proc.wait()  # reaped: no running subprocess left for a later test's warning
             raise
         finally:
             proc.stdout.close()
