@@ -46,3 +46,17 @@ def reproduce_job(tmp_path_factory: pytest.TempPathFactory):
     md = reproduce(out, sensitivity=False)
     report = json.loads((out / "report.json").read_text())
     return out, md, report
+
+
+@pytest.fixture(scope="session")
+def backend() -> str:
+    """The offscreen GL backend for the video tests (EGL or OSMesa); skipped without one, except
+    under CI, where .ci/run installs Mesa's EGL: CI must render, never skip."""
+    from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
+
+    try:
+        return select_backend()
+    except RenderBackendError as exc:
+        if os.environ.get("CI"):
+            pytest.fail(f"CI has no GL backend: {exc}")
+        pytest.skip(str(exc))

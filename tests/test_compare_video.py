@@ -9,7 +9,6 @@ Where no headless OpenGL backend works, the rendering test skips with the backen
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -18,7 +17,6 @@ from feeddrive_mj.inputs.presets import preset
 from feeddrive_mj.runs.runner import run_many
 from feeddrive_mj.viz.style import COMPARE_RGB
 from feeddrive_mj.viz.video import compare
-from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
 from feeddrive_mj.viz.video.options import VideoOptions
 from feeddrive_mj.viz.video.scene import MAX_AUTO_ROTATION, auto_magnification, max_rotation
 
@@ -64,16 +62,6 @@ def test_compose_puts_the_halves_side_by_side_and_marks_them():
     assert (frame[:2, :8] == a).all() and (frame[:2, 8:] == b).all()
     assert (frame[2:10, :8] == 10).all() and (frame[2:10, 8:] == 200).all()
     assert (frame[10:] == 0).all()
-
-
-@pytest.fixture(scope="module")
-def backend() -> str:
-    try:
-        return select_backend()
-    except RenderBackendError as exc:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI has no GL backend: {exc}")
-        pytest.skip(str(exc))
 
 
 def test_the_comparison_video(backend, runs, tmp_path):

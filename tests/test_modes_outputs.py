@@ -141,18 +141,6 @@ def test_mode_video_bad_input_is_one_line(tmp_path: Path) -> None:
     assert proc.returncode == cli.EXIT_BAD_INPUT and not os.path.exists(mp4)
 
 
-@pytest.fixture(scope="module")
-def backend() -> str:
-    from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
-
-    try:
-        return select_backend()
-    except RenderBackendError as exc:
-        if os.environ.get("CI"):  # .ci/run installs Mesa's EGL: CI must render, never skip
-            pytest.fail(f"CI has no GL backend: {exc}")
-        pytest.skip(str(exc))
-
-
 def test_mode_video_shows_the_mode_periodically(tmp_path: Path, backend: str) -> None:
     import imageio_ffmpeg
 

@@ -9,7 +9,6 @@ rendering tests skip with the backend's message.
 from __future__ import annotations
 
 import math
-import os
 import time
 
 import numpy as np
@@ -39,16 +38,6 @@ POSITION_TOL_PX = 1.5
 #: The magnified h1 must move the table by at least this much over the checked frames [px],
 #: so the position check is sensitive to h1 and not only to s.
 MIN_H1_SPREAD_PX = 6.0
-
-
-@pytest.fixture(scope="module")
-def backend() -> str:
-    try:
-        return select_backend()
-    except RenderBackendError as exc:
-        if os.environ.get("CI"):  # .ci/run installs Mesa's EGL: CI must render, never skip
-            pytest.fail(f"CI has no GL backend: {exc}")
-        pytest.skip(str(exc))
 
 
 @pytest.fixture(scope="module")

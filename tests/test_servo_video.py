@@ -10,7 +10,6 @@ Where no headless OpenGL backend works, the rendering tests skip with the backen
 from __future__ import annotations
 
 import math
-import os
 
 import mujoco
 import numpy as np
@@ -23,7 +22,6 @@ from feeddrive_mj.results import Response
 from feeddrive_mj.runs import RunResult
 from feeddrive_mj.viz import style
 from feeddrive_mj.viz.video import compare, drive, scene
-from feeddrive_mj.viz.video.backend import RenderBackendError, select_backend
 from feeddrive_mj.viz.video.render import VideoRenderer
 from tests.cli_helpers import assert_one_line_error, feeddrive
 
@@ -38,16 +36,6 @@ EDGE_TOL_PX = 1.5
 MIN_DEFLECTION_SPREAD_PX = 6.0
 #: Panel curves against the panel's own mapping (tests/test_render.py's PANEL_TOL_PX).
 PANEL_TOL_PX = 1.5
-
-
-@pytest.fixture(scope="module")
-def backend() -> str:
-    try:
-        return select_backend()
-    except RenderBackendError as exc:
-        if os.environ.get("CI"):  # .ci/run installs Mesa's EGL: CI must render, never skip
-            pytest.fail(f"CI has no GL backend: {exc}")
-        pytest.skip(str(exc))
 
 
 def _servo_scenario(name: str = "servo-render-test", **drive_keys: float):
