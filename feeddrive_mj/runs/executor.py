@@ -33,6 +33,8 @@ from concurrent.futures import CancelledError, Executor, Future, ProcessPoolExec
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
+from feeddrive_mj.runs import interrupts
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -175,8 +177,12 @@ def _submit(
     pending: dict[Future, int] = {}
 
     def top_up() -> None:
+        # Interrupts wait while a call is handed over, so that one never lands inside the
+        # executor's own bookkeeping (a Dask client's submit takes its locks and hands the call
+        # to its event-loop thread); it is raised when the submit returns (.interrupts.deferred).
         for i, item in itertools.islice(source, max(0, window - len(pending))):
-            pending[pool.submit(fn, item)] = i
+            with interrupts.deferred():
+                pending[pool.submit(fn, item)] = i
 
     try:
         top_up()
